@@ -24,7 +24,6 @@ the products run on OpenBLAS's own threads.  See docs/parallel.md.
 """
 from __future__ import annotations
 
-import ctypes
 import logging
 import math
 from concurrent.futures import ThreadPoolExecutor
@@ -34,6 +33,8 @@ import numba as nb
 import numpy as np
 import scipy.linalg
 import scipy.sparse
+
+from .blas_threads import openblas_thread_setters as _openblas_thread_setters
 import scipy.sparse.linalg
 
 from .grid import Axis, Grid
@@ -117,34 +118,6 @@ def axis_pseudo_inverse(axis: Axis) -> np.ndarray:
 # --------------------------------------------------------------------------- direct solver
 
 # --------------------------------------------------------------------------- dense products
-
-def _openblas_thread_setters() -> list:
-    """(set, get) ctypes functions of every OpenBLAS loaded in this process (numpy's, scipy's)."""
-    found = []
-    try:
-        with open("/proc/self/maps") as maps:
-            names = {line.split()[-1] for line in maps if "/" in line}
-        paths = sorted(p for p in names if "openblas" in p.rsplit("/", 1)[-1].lower() and ".so" in p)
-    except OSError:
-        return found
-    for path in paths:
-        try:
-            lib = ctypes.CDLL(path)
-        except OSError:
-            continue
-        for prefix in ("scipy_openblas", "openblas"):
-            for suffix in ("64_", ""):
-                setter = getattr(lib, f"{prefix}_set_num_threads{suffix}", None)
-                getter = getattr(lib, f"{prefix}_get_num_threads{suffix}", None)
-                if setter is not None and getter is not None:
-                    getter.restype = ctypes.c_int
-                    found.append((setter, getter))
-                    break
-            else:
-                continue
-            break
-    return found
-
 
 _POOLS: dict[int, ThreadPoolExecutor] = {}
 

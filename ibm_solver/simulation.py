@@ -136,6 +136,7 @@ class Simulation:
         self.dt_prev = 0.0
         self.last_cfl = 0.0
         self.last_max_divergence = None
+        self._rate_cache: dict = {}   # {(step, t): convective rate} of the state after the last step
         self.wall_seconds = 0.0
         self.steps_this_run = 0
         # schedule counters, saved in checkpoints
@@ -193,7 +194,10 @@ class Simulation:
         """The next time step: fixed, or CFL-adaptive (capped by dt_max) lowered to land on output times."""
         if not self.time_cfg["adaptive"]:
             return self.time_cfg["dt"]
-        dt = min(self.stepper.dt_for_cfl(self.state, self.cfl_target), self.dt_max)
+        rate = self._rate_cache.get((self.state.step, self.state.t))
+        if rate is None:
+            rate = self.stepper.convective_rate(self.state)
+        dt = min(math.inf if rate == 0.0 else self.cfl_target / rate, self.dt_max)
         if not (math.isfinite(dt) and dt > 0.0):
             dt = self.dt_at_rest
         if self.dt_prev > 0.0:
@@ -290,7 +294,9 @@ class Simulation:
                 self.steps_this_run += 1
                 for hook in self.step_hooks:
                     hook(self)
-                cfl = self.stepper.cfl(self.state, dt)
+                rate = self.stepper.convective_rate(self.state)   # reused by the next choose_dt
+                self._rate_cache = {(self.state.step, self.state.t): rate}
+                cfl = dt * rate
                 kinetic_energy = self.stepper.kinetic_energy(self.state)
                 self._guard(dt, cfl, kinetic_energy)
                 self.dt_prev = dt

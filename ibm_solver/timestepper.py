@@ -31,6 +31,7 @@ import numpy as np
 
 from . import operators as ops
 from . import tridiagonal
+from .blas_threads import SingleThreadedBLAS
 from .forcing import NoBodies
 
 logger = logging.getLogger(__name__)
@@ -58,13 +59,16 @@ STAGES = ("convection", "viscous", "poisson", "projection", "boundary", "forcing
 
 
 class _NumbaThreads:
-    """Context manager: numba kernels run on ``threads`` threads inside (None: unchanged); the
-    caller's thread count is restored on exit (numba's setting is per calling thread)."""
+    """Context manager: numba kernels run on ``threads`` threads inside (None: unchanged) and OpenBLAS on
+    one (its idle workers spin and take cores from the kernels: ``blas_threads``); the caller's thread
+    counts are restored on exit (numba's setting is per calling thread)."""
 
     def __init__(self, threads: int | None):
         self.threads, self.saved = threads, None
+        self.blas = SingleThreadedBLAS()
 
     def __enter__(self):
+        self.blas.__enter__()
         if self.threads is not None:
             wanted = min(self.threads, numba.config.NUMBA_NUM_THREADS)
             current = numba.get_num_threads()
@@ -77,6 +81,7 @@ class _NumbaThreads:
         if self.saved is not None:
             numba.set_num_threads(self.saved)
             self.saved = None
+        self.blas.__exit__(*exc)
         return False
 
 
