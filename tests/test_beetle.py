@@ -47,7 +47,7 @@ def small_raw(end_time=4.4, checkpoint_every=0):
 
 
 # ------------------------------------------------------------------------------------------ case files
-@pytest.mark.parametrize("name", ["beetle_case1_coarse", "beetle_case1_medium"])
+@pytest.mark.parametrize("name", ["beetle_case1_draft", "beetle_case1_coarse", "beetle_case1_medium"])
 def test_case_files_follow_the_spec_setup(name):
     ref = tomllib.loads(REFERENCE.read_text())["cfd_setup"]
     case = load_case(CASES / f"{name}.toml")
@@ -57,7 +57,7 @@ def test_case_files_follow_the_spec_setup(name):
     assert case["boundary"]["z_low"]["kind"] == "symmetry"
     assert all(case["boundary"][f]["kind"] == "wall" for f in ("x_low", "x_high", "y_low", "y_high", "z_high"))
     assert case["wing"].wing.root_offset == ref["root_offset"]
-    if name.endswith("medium"):
+    if not name.endswith("draft"):   # the draft grid's 0.10 plate is its one stated deviation
         assert case["wing"].wing.thickness == ref["wing_thickness"]
     setup = flapping_setup(case)
     lo, hi = check_envelope(setup, g)

@@ -87,7 +87,7 @@ def grid_check(run_dir: Path, other: Path, results: Path, period: float) -> None
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--grid", default="coarse", choices=("coarse", "medium", "paper"))
+    p.add_argument("--grid", default="coarse", choices=("draft", "coarse", "medium", "paper"))
     p.add_argument("--run-dir", help="default: runs/beetle_case1_<grid>")
     p.add_argument("--restart", action="store_true", help="continue the run from its checkpoint")
     p.add_argument("--report-only", action="store_true", help="do not run; report on the run directory")

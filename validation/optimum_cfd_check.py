@@ -1,13 +1,13 @@
 """CFD check of the quasi-steady optima (issue 6, item 3; spec Part II Table 4.3 compares the same way).
 
 For each wing run directory (the best-fit motion and the optima of ``ibm-solver optimize``, run with
-``ibm-solver run cases/beetle_<name>_coarse.toml``), takes the CFD means of the last complete period from
+``ibm-solver run cases/beetle_<name>_draft.toml``: the draft grid, delta = t = 0.10), takes the CFD means of the last complete period from
 ``summary.json`` and the model's period means (steady w(z)) from ``ibm-solver qs CASE --json`` on the very
 case file the run used (``RUNDIR/case.toml``). Writes ``validation/results/optimum_cfd_check/table.md`` and
 ``table.json``. It measures; it has no pass/fail tolerance.
 
-    python validation/optimum_cfd_check.py runs/beetle_case1_coarse runs/beetle_opt_motion_coarse \
-        runs/beetle_opt_shape_coarse
+    python validation/optimum_cfd_check.py runs/beetle_case1_draft runs/beetle_opt_motion_draft \
+        runs/beetle_opt_shape_draft
 """
 from __future__ import annotations
 
