@@ -82,6 +82,15 @@ def _downwash_figure(path, profile, model, index, y_plane):
     plt.close(fig)
 
 
+def _resolution_line(run) -> str:
+    """Fine-box spacing per axis and plate thickness, in c_mean."""
+    deltas = [run.case["grid"][a].get("delta") for a in "xyz"]
+    spacing = (f"{deltas[0]:g}" if len(set(deltas)) == 1 else " / ".join(f"{d:g}" for d in deltas)) \
+        if None not in deltas else "not uniform"
+    return (f"Fine-box spacing delta = {spacing} c_mean; plate thickness t = {run.case['wing'].wing.thickness:g} "
+            f"c_mean (spec: 0.06; grid III has delta = 0.02).")
+
+
 def write_report(run_dir, out_dir=None, case_path=None) -> dict:
     """Write compare.md, compare.json and the figures into ``out_dir`` (default RUNDIR); returns the numbers."""
     run = load_run(run_dir, case_path)
@@ -108,6 +117,7 @@ def write_report(run_dir, out_dir=None, case_path=None) -> dict:
              f"{run.summary.get('steps')} steps in {_fmt(run.summary.get('wall_s'), 5)} s "
              f"(status {run.summary.get('status', 'unknown')}); one period T = {run.period:.4f} c_mean/U; "
              f"reached t/T = {t_end / run.period:.3f}.", "",
+             _resolution_line(run), "",
              "CFD coefficients are for one wing, C_F = 2F/(rho U^2 S), C_P = 2P/(rho U^3 S), with the model's "
              f"U = 2 Phi f R = {run.setup.scales.U:.4g} m/s; the model runs the same best-fit kinematics and planform.", ""]
     # period table
