@@ -1,7 +1,8 @@
 """``ibm-solver``: one subcommand per module in :mod:`ibm_solver.commands`.
 
 Each command module exposes ``add_parser(subparsers)`` and ``run(args) -> int``.  Errors with a
-user-facing meaning become one line on stderr and an exit status: CaseError -> 2, DivergenceError -> 3.
+user-facing meaning become one line on stderr and an exit status: CaseError -> 2, DivergenceError -> 3,
+RunInterrupted (SIGINT / SIGTERM: checkpoint written after the current step) -> 128 + signal number.
 """
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import importlib
 import logging
 import sys
 
-from .errors import CaseError, DivergenceError
+from .errors import CaseError, DivergenceError, RunInterrupted
 
 COMMANDS = ("run", "bench", "qs", "compare", "optimize")
 
@@ -124,6 +125,8 @@ def main(argv=None) -> int:
                      EXIT_CASE_ERROR)
     except DivergenceError as e:
         return _stop(f"diverged: {e}", EXIT_DIVERGED)
+    except RunInterrupted as e:
+        return _stop(f"interrupted: {e}", 128 + e.signum)
     except Exception:
         if _mpi_world() is None:
             raise

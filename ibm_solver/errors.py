@@ -16,3 +16,16 @@ class CaseError(ValueError):
 
 class DivergenceError(RuntimeError):
     """The time integration blew up (NaN, or the CFL number ran away).  Exit status 3."""
+
+
+class RunInterrupted(RuntimeError):
+    """A run stopped on SIGINT or SIGTERM after finishing its step and writing a checkpoint.
+
+    ``signum``: the signal; ``summary``: the run loop's summary at the stop (status "interrupted").  The
+    CLI prints the message and exits with 128 + signum (130 for Ctrl-C, 143 for SIGTERM).
+    """
+
+    def __init__(self, message: str, signum: int, summary: dict | None = None):
+        super().__init__(message)
+        self.signum = signum
+        self.summary = summary or {}

@@ -24,13 +24,15 @@ from __future__ import annotations
 import logging
 import math
 from pathlib import Path
+import signal
+import threading
 import time
 from typing import Callable
 
 import numpy as np
 
 from .casefile.flow import build_grid
-from .errors import CaseError, DivergenceError
+from .errors import CaseError, DivergenceError, RunInterrupted
 from .initial import set_initial_field
 from .io.atomic import write_json_atomic
 from .io.checkpoint import read_checkpoint, write_checkpoint
@@ -282,7 +284,9 @@ class Simulation:
         self.stepper.reset_timers()
         last_checkpoint_wall = time.perf_counter()
         loop_start = time.perf_counter()
+        stop = StopRequest()
         try:
+            stop.install()
             while not self._finished():
                 wall0 = time.perf_counter()
                 dt = self.choose_dt()
@@ -312,7 +316,13 @@ class Simulation:
                     last_checkpoint_wall = time.perf_counter()
                 progress.update(self.state.step, self.state.t, dt, cfl, self.last_max_divergence,
                                 time.perf_counter() - wall0)
+                signum = self._agreed_signal(stop.signum)
+                if signum:
+                    progress.close()
+                    self.wall_seconds = time.perf_counter() - loop_start
+                    self._stop_on_signal(signum)
         finally:
+            stop.restore()
             progress.close()
             self.wall_seconds = time.perf_counter() - loop_start
         if self.state.step % out["every"] != 0 and self.steps_this_run:
@@ -329,6 +339,28 @@ class Simulation:
                     self.steps_this_run, self.wall_seconds, summary["ns_per_cell_step"], self.state.t,
                     summary["kinetic_energy"], summary["max_divergence"])
         return summary
+
+    def _agreed_signal(self, signum: int | None) -> int:
+        """The stop signal any rank got (0: none); one small reduction per step under MPI."""
+        local = 0 if signum is None else int(signum)
+        if self.decomposition.size == 1:
+            return local
+        return int(self.decomposition.allreduce_max(float(local)))
+
+    def _stop_on_signal(self, signum: int) -> None:
+        """After a complete step: checkpoint, summary with status "interrupted", then RunInterrupted."""
+        if self.state.step % self.output_cfg["every"] != 0 and self.steps_this_run:
+            self.record_row(self.dt_prev, self.last_cfl, self.stepper.kinetic_energy(self.state))
+        self.write_checkpoint()
+        self.timeseries.close()
+        name = _signal_name(signum)
+        summary = self.summary(status="interrupted", reason=f"stopped by {name}")
+        if self.is_root:
+            write_json_atomic(self.out_dir / SUMMARY_NAME, summary)
+        msg = (f"stopped by {name} at step {self.state.step}, t = {self.state.t:.6g}; checkpoint written to "
+               f"{self.checkpoint_path}; continue with --restart")
+        logger.warning("%s", msg)
+        raise RunInterrupted(msg, signum, summary)
 
     def _wall_due(self, elapsed: float, interval: float) -> bool:
         """Whether a wall-clock interval has passed, decided on the root so every rank agrees."""
@@ -362,6 +394,43 @@ class Simulation:
         if reason is not None:
             out["reason"] = reason
         return _finite_or_none(out)
+
+
+def _signal_name(signum: int) -> str:
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
+
+
+class StopRequest:
+    """SIGINT / SIGTERM handler for the run loop: the first signal asks the loop to stop after the current
+    step (checkpoint, then :class:`RunInterrupted`); a second one interrupts at once (KeyboardInterrupt).
+    Installed only in the main thread; :meth:`restore` puts the previous handlers back."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self):
+        self.signum: int | None = None
+        self._previous: dict = {}
+
+    def __call__(self, signum, frame) -> None:
+        if self.signum is not None:
+            raise KeyboardInterrupt
+        self.signum = signum
+        logger.warning("%s received: stopping after this step with a checkpoint (again to stop at once)",
+                       _signal_name(signum))
+
+    def install(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for sig in self.SIGNALS:
+            self._previous[sig] = signal.signal(sig, self)
+
+    def restore(self) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous = {}
 
 
 def _finite_or_none(obj):

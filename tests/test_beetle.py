@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
+import signal
 import tomllib
 
 import h5py
@@ -15,7 +17,7 @@ import pytest
 from ibm_solver.casefile import flow
 from ibm_solver.casefile.flow import build_grid
 from ibm_solver.casefile.loader import case_from_dict, load_case
-from ibm_solver.errors import CaseError
+from ibm_solver.errors import CaseError, RunInterrupted
 from ibm_solver.flapping import check_envelope, flapping_setup, is_flapping_case
 from ibm_solver.flapping.coefficients import lift_drag, vertical_force_eq28
 from ibm_solver.flapping.recorder import period_means
@@ -208,13 +210,22 @@ def test_small_run_lifts_and_is_loosely_near_the_model(small_run):
         assert 0.25 * ref[k] < cfd[k] < 4.0 * ref[k], (k, cfd[k], ref[k])
 
 
-def test_restart_matches_the_uninterrupted_run(small_run, tmp_path):
+@pytest.mark.parametrize("stop", ["steps", "sigint"])
+def test_restart_matches_the_uninterrupted_run(small_run, tmp_path, stop):
     case, out, summary, forces = small_run
     raw = small_raw()
-    raw["time"]["steps"] = 20                 # stop (with a checkpoint) at step 20, same dt sequence
     first = tmp_path / "r"
-    half = FlappingRun(case_from_dict(raw, "small.toml"), first, progress="none")
-    half.run()
+    if stop == "steps":
+        raw["time"]["steps"] = 20             # stop (with a checkpoint) at step 20, same dt sequence
+        half = FlappingRun(case_from_dict(raw, "small.toml"), first, progress="none")
+        half.run()
+    else:                                     # Ctrl-C during step 20: the step finishes, then a checkpoint
+        half = FlappingRun(case_from_dict(raw, "small.toml"), first, progress="none")
+        half.simulation.step_hooks.insert(0, lambda sim: sim.state.step == 20 and os.kill(os.getpid(), signal.SIGINT))
+        with pytest.raises(RunInterrupted):
+            half.run()
+        stopped = json.loads((first / "summary.json").read_text())
+        assert stopped["status"] == "interrupted" and stopped["final_step"] == 20 and "periods" in stopped
     assert half.simulation.state.step == 20 and half.simulation.state.t < 4.0
     FlappingRun(case_from_dict(small_raw(), "small.toml"), first, restart=True, progress="none").run()
     with h5py.File(first / "forces.h5", "r") as f:

@@ -3,15 +3,18 @@ from __future__ import annotations
 
 import copy
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
 
 import h5py
 import numpy as np
 import pytest
 
 from ibm_solver.casefile.loader import case_from_dict
-from ibm_solver.errors import DivergenceError
+from ibm_solver.errors import DivergenceError, RunInterrupted
 from ibm_solver.io.timeseries import read_timeseries
 from ibm_solver.simulation import Simulation
 
@@ -151,3 +154,61 @@ def test_cli_divergence_exit_3(tmp_path):
     r = run_cli("run", str(case), "--out", str(tmp_path / "o"), "--progress", "none")
     assert r.returncode == 3
     assert "diverged" in r.stderr and "CFL" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_stop_signal_checkpoints_after_the_step_and_restarts_exactly(tmp_path, signum):
+    full = Simulation(case_with(), tmp_path / "full", progress="none")
+    full.run()
+    sim = Simulation(case_with(), tmp_path / "split", progress="none")
+
+    def send(s):
+        if s.state.step == 7:
+            os.kill(os.getpid(), signum)   # the handler only sets a flag: the step finishes
+
+    sim.step_hooks.append(send)
+    with pytest.raises(RunInterrupted) as info:
+        sim.run()
+    assert info.value.signum == signum
+    assert signal.getsignal(signum) is not sim   # the previous handler is back
+    arrays, attrs = checkpoint_arrays(tmp_path / "split" / "checkpoint.h5")
+    assert attrs["step"] == 7
+    summary = json.loads((tmp_path / "split" / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["final_step"] == 7
+    assert signal.Signals(signum).name in summary["reason"]
+    resumed = Simulation(case_with(), tmp_path / "split", restart=True, progress="none")
+    resumed.run()
+    a, _ = checkpoint_arrays(tmp_path / "full" / "checkpoint.h5")
+    b, attrs_b = checkpoint_arrays(tmp_path / "split" / "checkpoint.h5")
+    assert attrs_b["step"] == 16
+    for name in "uvwp":
+        assert np.array_equal(a[name], b[name]), name
+
+
+def test_cli_sigterm_exits_143_with_a_checkpoint(tmp_path):
+    case = tmp_path / "long.toml"
+    case.write_text('[case]\nname = "long"\n[grid]\nx = { kind = "uniform", range = [0, 1], cells = 32 }\n'
+                    'y = { kind = "uniform", range = [0, 1], cells = 32 }\nz = { kind = "2d" }\n'
+                    '[flow]\nreynolds = 100\n[boundary]\ny_high = { kind = "wall", velocity = [1, 0, 0] }\n'
+                    '[time]\nsteps = 1000000\ncfl = 0.5\n[output]\nevery = 1\nfields_final = false\n')
+    out = tmp_path / "o"
+    proc = subprocess.Popen([sys.executable, "-m", "ibm_solver.cli", "run", str(case), "--out", str(out),
+                             "--progress", "line"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:   # wait until it is stepping
+            if (out / "timeseries.h5").exists() and (out / "run.log").exists() and "case long" in (out / "run.log").read_text():
+                break
+            time.sleep(0.2)
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 143, err
+    assert "interrupted: stopped by SIGTERM" in err and "--restart" in err and "Traceback" not in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    with h5py.File(out / "checkpoint.h5", "r") as f:
+        assert int(f.attrs["step"]) == summary["final_step"] > 0

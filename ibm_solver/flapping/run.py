@@ -29,7 +29,7 @@ import numpy as np
 
 from ..casefile.bodies import build_forcing
 from ..casefile.flow import build_grid
-from ..errors import CaseError
+from ..errors import CaseError, RunInterrupted
 from ..io.atomic import atomic_output, write_json_atomic, write_text_atomic
 from ..parallel import make_decomposition
 from ..simulation import SUMMARY_NAME, Simulation
@@ -275,6 +275,11 @@ class FlappingRun:
         self._start_wall = time.perf_counter()
         try:
             base = self.simulation.run()
+        except RunInterrupted as stop:   # checkpoint written: keep the period means and the downwash too
+            if self.is_root:
+                self.downwash.write(self.out_dir / DOWNWASH_NAME)
+                write_json_atomic(self.out_dir / SUMMARY_NAME, self.summary(stop.summary))
+            raise
         finally:
             self.recorder.close()
         summary = self.summary(base)
