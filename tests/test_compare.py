@@ -122,3 +122,18 @@ def test_cli_compare_exit_codes(tmp_path, steady):
     bad = subprocess.run([sys.executable, "-m", "ibm_solver.cli", "compare", str(tmp_path / "nothing")],
                          capture_output=True, text=True)
     assert bad.returncode == 2
+
+
+def test_running_mean_of_step_records():
+    from ibm_solver.flapping.report import running_mean
+    dt = np.array([0.1, 0.2, 0.1, 0.3, 0.1, 0.2])
+    t = np.cumsum(dt)
+    assert np.allclose(running_mean(t, dt, np.full(6, 2.5), 0.25), 2.5)      # constants stay
+    v = np.array([1.0, 3.0, -2.0, 0.5, 4.0, 1.0])
+    out = running_mean(t, dt, v, 0.2)
+    # step 2 (index 1) spans [0.1, 0.3], mid 0.2: the window [0.1, 0.3] is that step alone
+    assert out[1] == pytest.approx(3.0)
+    # step 3 spans [0.3, 0.4], mid 0.35: window [0.25, 0.45] = 0.05 of v=3, 0.1 of v=-2, 0.05 of v=0.5
+    assert out[2] == pytest.approx((0.05 * 3.0 + 0.1 * -2.0 + 0.05 * 0.5) / 0.2)
+    # at the start the window is cut at the record's start: [0, 0.15] = 0.1 of 1 and 0.05 of 3
+    assert out[0] == pytest.approx((0.1 * 1.0 + 0.05 * 3.0) / 0.15)

@@ -34,12 +34,31 @@ def _fmt(v, digits=4):
     return f"{v:.{digits}g}"
 
 
+SMOOTHING_WIDTH = 0.01   # running-mean window of the CFD traces in the figures, in periods
+
+
+def running_mean(t_end, dt, values, width):
+    """Centred running mean of a step-wise constant record (value i holds over [t_end[i] - dt[i], t_end[i]])
+    over a window of ``width`` time units, at the step mid-times; exact for the piecewise-constant signal
+    (the window is cut at the ends of the record)."""
+    t0 = t_end - dt
+    edges = np.concatenate([t0[:1], t_end])
+    integral = np.concatenate([[0.0], np.cumsum(values * dt)])
+    mid = t_end - 0.5 * dt
+    lo = np.maximum(mid - 0.5 * width, edges[0])
+    hi = np.minimum(mid + 0.5 * width, edges[-1])
+    return (np.interp(hi, edges, integral) - np.interp(lo, edges, integral)) / (hi - lo)
+
+
 def _traces_figure(path, run, index, models, title):
     fig, axes = plt.subplots(3, 1, figsize=(6.5, 8), sharex=True)
     sel = run.window(index)
     s = run.phase(index)
+    t, dt = run.forces["t"], run.forces["dt"]
     for ax, key, name in zip(axes, ("C_L", "C_D", "C_P"), ("$C_L$", "$C_D$", "$C_{P,aero}$")):
-        ax.plot(s, run.forces[key][sel], "k-", lw=1.2, label=f"CFD, period {index}")
+        smooth = running_mean(t, dt, run.forces[key], SMOOTHING_WIDTH * run.period)
+        ax.plot(s, run.forces[key][sel], "-", color="0.72", lw=0.6, label=f"CFD, period {index}, each step")
+        ax.plot(s, smooth[sel], "k-", lw=1.3, label=f"CFD, {SMOOTHING_WIDTH:g} T running mean")
         for m, style in models:
             ax.plot(m.s, getattr(m, key), style, lw=1.0, label=m.label)
         ax.axhline(0.0, color="0.7", lw=0.5)
@@ -119,7 +138,10 @@ def write_report(run_dir, out_dir=None, case_path=None) -> dict:
              f"reached t/T = {t_end / run.period:.3f}.", "",
              _resolution_line(run), "",
              "CFD coefficients are for one wing, C_F = 2F/(rho U^2 S), C_P = 2P/(rho U^3 S), with the model's "
-             f"U = 2 Phi f R = {run.setup.scales.U:.4g} m/s; the model runs the same best-fit kinematics and planform.", ""]
+             f"U = 2 Phi f R = {run.setup.scales.U:.4g} m/s; the model runs the same best-fit kinematics and planform. "
+             f"The figures draw the CFD record of every step (grey: it carries the spurious oscillation of "
+             f"forcing points switching as the wing moves, docs/immersed.md) and its running mean over "
+             f"{SMOOTHING_WIDTH:g} T (black); every mean in the tables is of the raw records.", ""]
     # period table
     lines += ["## Period means (CFD, one wing; pair values for two wings)", "",
               "| period | C_L | C_D | C_FY | C_P_aero | F_Y pair [mN] | P_aero pair [mW] | eta_aero |",
