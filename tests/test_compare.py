@@ -81,7 +81,8 @@ def test_cfd_equal_to_the_model_gives_zero_differences(tmp_path, steady):
     # the radial average of a plane built from w(z) returns w(z) (within the bin and cell resolution)
     dw = numbers["downwash"]
     assert dw["cfd_over_model_mean"] == pytest.approx(1.0, abs=0.05)
-    assert numbers["missing"] == ["sectional coefficients: the run has no strips"]
+    assert numbers["missing"] == ["sectional coefficients: the run has no strips",
+                                  "vortex snapshots: the run wrote none ([output] fields_at)"]
     text = (run / "compare.md").read_text()
     for fig in ("fig_period1.png", "fig_period5.png", "fig_sectional.png", "fig_downwash.png"):
         assert (run / fig).stat().st_size > 1000 and fig in text
@@ -137,3 +138,35 @@ def test_running_mean_of_step_records():
     assert out[2] == pytest.approx((0.05 * 3.0 + 0.1 * -2.0 + 0.05 * 0.5) / 0.2)
     # at the start the window is cut at the record's start: [0, 0.15] = 0.1 of 1 and 0.05 of 3
     assert out[0] == pytest.approx((0.1 * 1.0 + 0.05 * 3.0) / 0.15)
+
+
+def test_vortex_section_interpolates_the_snapshot_on_the_span_normal_plane(tmp_path):
+    from ibm_solver.flapping.vortex_figure import section, write_vortex_figure
+    setup = flapping_setup(load_case(CASE))
+    faces = [np.linspace(-4.0, 4.0, 41), np.linspace(-3.0, 2.0, 26), np.linspace(-1.0, 4.0, 26)]
+    cx, cy, cz = (0.5 * (f[1:] + f[:-1]) for f in faces)
+    X, Y, Z = np.meshgrid(cx, cy, cz, indexing="ij")
+    t = 0.3 * setup.period
+    path = tmp_path / "vortex_0000.h5"
+    with h5py.File(path, "w") as f:
+        for a, v in zip("xyz", faces):
+            f[f"grid/{a}_faces"] = v
+        f["cell/Q"] = np.transpose(2.0 * X - Y + 0.5 * Z)     # linear: trilinear interpolation is exact
+        f["cell/p"] = np.transpose(Y)
+        f.attrs["t"] = t
+        f.attrs["t_over_T"] = 0.3
+    s = section(setup, path, station=0.6)
+    Qw, x0 = setup.kinematics_cfd.pose(t)
+    angles = setup.kinematics_cfd.dimensional.sample(t * setup.kinematics_cfd.time_unit)
+    # the plane passes through the span point at 0.6 (R + l) and is normal to the span axis
+    centre = x0 + Qw @ np.array([0.0, 0.0, 0.6 * setup.wing_cfd.tip_radius])
+    ia, ib = np.argmin(np.abs(s["a"])), np.argmin(np.abs(s["b"]))
+    assert s["Q"][ib, ia] == pytest.approx(2.0 * centre[0] - centre[1] + 0.5 * centre[2], abs=1e-9)
+    assert s["p"][ib, ia] == pytest.approx(centre[1], abs=1e-9)
+    # the chord line lies in the plane: its length is the local chord, pitched by eta from the normal axis
+    chord = float(setup.wing_cfd.chord(np.array([0.6 * setup.wing_cfd.tip_radius]))[0])
+    d = s["chord"][0] - s["chord"][1]
+    assert np.hypot(*d) == pytest.approx(chord, rel=1e-9)
+    assert abs(np.arctan2(abs(d[0]), abs(d[1]))) == pytest.approx(abs(float(angles.eta)) % np.pi, abs=1e-9)
+    shots = write_vortex_figure(tmp_path / "fig.png", setup, tmp_path)
+    assert (tmp_path / "fig.png").stat().st_size > 0 and shots[0]["t_over_T"] == pytest.approx(0.3)

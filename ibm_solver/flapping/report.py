@@ -22,6 +22,7 @@ from ..io.atomic import write_json_atomic, write_text_atomic  # noqa: E402
 from .analysis import (PERIODS_IN_SPEC, SPEC_MEAN_DIFFERENCES, TABLE_4_1, cfd_downwash_profile,  # noqa: E402
                        cfd_period_values, cfd_sectional, load_run, mean_differences, standard_models,
                        table_4_1_differences)
+from .vortex_figure import Q_LEVELS, STATION, write_vortex_figure  # noqa: E402
 
 logger = logging.getLogger(__name__)
 
@@ -239,6 +240,17 @@ def write_report(run_dir, out_dir=None, case_path=None) -> dict:
                       f"(coverage of the period {prof[2]:.2f}).", ""]
     else:
         missing.append("period 5 comparisons, Table 4.1, sectional coefficients, downwash: no complete period")
+    shots = write_vortex_figure(out / "fig_vortex.png", run.setup, run_dir)
+    if shots:
+        numbers["vortex_snapshots"] = shots
+        when = ", ".join(f"{s['t_over_T']:.2f}" for s in shots)
+        lines += ["## Vortex snapshots", "", "![vortex](fig_vortex.png)", "",
+                  f"Q criterion (Q > {Q_LEVELS[0]:g} (U/c_mean)^2) and pressure at t/T = {when} in the plane normal to the "
+                  f"span at r = {STATION:g} (R + l), moving with the stroke but not the pitch (the plate's chord "
+                  "in orange, a dot at the leading edge); from the run's `vortex_NNNN.h5` snapshots (open "
+                  "`vortex.xdmf` in ParaView for the 3D view).", ""]
+    else:
+        missing.append("vortex snapshots: the run wrote none ([output] fields_at)")
     lines += ["## Missing", ""] + ([f"* {m}" for m in missing] if missing else ["* nothing"]) + [""]
     numbers["missing"] = missing
     write_text_atomic(out / REPORT_NAME, "\n".join(lines))
