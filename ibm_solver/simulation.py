@@ -359,7 +359,8 @@ class Simulation:
             write_json_atomic(self.out_dir / SUMMARY_NAME, summary)
         msg = (f"stopped by {name} at step {self.state.step}, t = {self.state.t:.6g}; checkpoint written to "
                f"{self.checkpoint_path}; continue with --restart")
-        logger.warning("%s", msg)
+        if self.is_root:   # the same on every rank
+            logger.warning("%s", msg)
         raise RunInterrupted(msg, signum, summary)
 
     def _wall_due(self, elapsed: float, interval: float) -> bool:
