@@ -11,8 +11,10 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import h5py
@@ -309,3 +311,38 @@ def test_bench_on_two_ranks_reports_once(tmp_path):
     report = json.loads(result.stdout)   # a second report would not parse
     assert report["ranks"] == 2 and report["dims"][0] * report["dims"][1] == 2
     assert report["cells"] >= 8000 * 0.8 and report["max_divergence"] < 1e-10
+
+
+def test_sigterm_to_mpiexec_stops_every_rank_with_one_checkpoint(tmp_path):
+    """SIGTERM to the launcher (a batch scheduler's time limit): the ranks agree on the step, write one
+    checkpoint and an "interrupted" summary, exit 143; the checkpoint restarts serially."""
+    if MPIEXEC is None:
+        pytest.skip("mpiexec not found")
+    case = write_case(tmp_path, CAVITY_2D.format(reynolds=100.0, steps=10 ** 6, checkpoint_every=0))
+    out = tmp_path / "run"
+    cmd = [MPIEXEC, "-n", "2", sys.executable, "-m", "ibm_solver.cli", "run", str(case), "--out", str(out),
+           "--progress", "none"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV, cwd=ROOT)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not (out / "timeseries.h5").exists():
+            time.sleep(0.2)
+        time.sleep(2.0)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 143, err[-3000:]
+    assert err.count("interrupted: stopped by SIGTERM") == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    with h5py.File(out / "checkpoint.h5", "r") as f:
+        assert int(f.attrs["step"]) == summary["final_step"] > 0
+    steps = summary["final_step"] + 5
+    again = subprocess.run([sys.executable, "-m", "ibm_solver.cli", "run",
+                            str(write_case(tmp_path, CAVITY_2D.format(reynolds=100.0, steps=steps, checkpoint_every=0))),
+                            "--out", str(out), "--restart", "--progress", "none"],
+                           capture_output=True, text=True, timeout=120, env=ENV, cwd=ROOT)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert json.loads((out / "summary.json").read_text())["final_step"] == steps
