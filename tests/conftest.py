@@ -2,6 +2,9 @@
 from __future__ import annotations
 
 import math
+import signal
+import subprocess
+import time
 
 import numpy as np
 import pytest
@@ -124,3 +127,23 @@ def streamfunction_state_2d(grid):
     s.u[:, 1:, 1] = (psi[:, 1:] - psi[:, :-1]) / grid.y.cell_width[1:]
     s.v[1:, :, 1] = -(psi[1:, :] - psi[:-1, :]) / grid.x.cell_width[1:, None]
     return s
+
+
+def sigterm_while_stepping(cmd, out_dir, env=None, cwd=None, timeout=120.0) -> tuple[int, str]:
+    """Start ``cmd`` (an ``ibm-solver run ... --out out_dir``), wait until its run loop has started (the
+    "... cells, Re = ..." line in run.log), let it step a little, send SIGTERM; (exit status, stderr)."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=cwd)
+    log = out_dir / "run.log"
+    try:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and proc.poll() is None:
+            if log.exists() and " cells, Re = " in log.read_text():
+                break
+            time.sleep(0.2)
+        time.sleep(1.5)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return proc.returncode, err

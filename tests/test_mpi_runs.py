@@ -11,10 +11,8 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import h5py
@@ -22,6 +20,8 @@ import numpy as np
 import pytest
 
 from ibm_solver.io.timeseries import read_timeseries
+
+from conftest import sigterm_while_stepping
 
 pytestmark = pytest.mark.mpi
 
@@ -322,18 +322,8 @@ def test_sigterm_to_mpiexec_stops_every_rank_with_one_checkpoint(tmp_path):
     out = tmp_path / "run"
     cmd = [MPIEXEC, "-n", "2", sys.executable, "-m", "ibm_solver.cli", "run", str(case), "--out", str(out),
            "--progress", "none"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV, cwd=ROOT)
-    try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and not (out / "timeseries.h5").exists():
-            time.sleep(0.2)
-        time.sleep(2.0)
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 143, err[-3000:]
+    returncode, err = sigterm_while_stepping(cmd, out, env=ENV, cwd=ROOT)
+    assert returncode == 143, err[-3000:]
     assert err.count("interrupted: stopped by SIGTERM") == 1
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"

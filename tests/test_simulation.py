@@ -7,7 +7,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import h5py
 import numpy as np
@@ -17,6 +16,8 @@ from ibm_solver.casefile.loader import case_from_dict
 from ibm_solver.errors import DivergenceError, RunInterrupted
 from ibm_solver.io.timeseries import read_timeseries
 from ibm_solver.simulation import Simulation
+
+from conftest import sigterm_while_stepping
 
 CAVITY = {
     "case": {"name": "cavity_test"},
@@ -192,21 +193,9 @@ def test_cli_sigterm_exits_143_with_a_checkpoint(tmp_path):
                     '[flow]\nreynolds = 100\n[boundary]\ny_high = { kind = "wall", velocity = [1, 0, 0] }\n'
                     '[time]\nsteps = 1000000\ncfl = 0.5\n[output]\nevery = 1\nfields_final = false\n')
     out = tmp_path / "o"
-    proc = subprocess.Popen([sys.executable, "-m", "ibm_solver.cli", "run", str(case), "--out", str(out),
-                             "--progress", "line"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline:   # wait until it is stepping
-            if (out / "timeseries.h5").exists() and (out / "run.log").exists() and "case long" in (out / "run.log").read_text():
-                break
-            time.sleep(0.2)
-        time.sleep(1.0)
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 143, err
+    returncode, err = sigterm_while_stepping([sys.executable, "-m", "ibm_solver.cli", "run", str(case), "--out",
+                                              str(out), "--progress", "line"], out)
+    assert returncode == 143, err
     assert "interrupted: stopped by SIGTERM" in err and "--restart" in err and "Traceback" not in err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
