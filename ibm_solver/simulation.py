@@ -222,6 +222,11 @@ class Simulation:
         self.timeseries.append(t=self.state.t, step=self.state.step, dt=dt, cfl=cfl,
                                kinetic_energy=kinetic_energy, max_divergence=max_div)
 
+    def _record_last_row(self) -> None:
+        """The time-series row of the last step, when the ``every`` schedule skipped it."""
+        if self.state.step % self.output_cfg["every"] != 0 and self.steps_this_run:
+            self.record_row(self.dt_prev, self.last_cfl, self.stepper.kinetic_energy(self.state))
+
     def _write_fields_if_due(self) -> None:
         target = self._next_field_time()
         while target is not None and self.state.t >= target - self._time_tolerance(self.dt_prev):
@@ -325,8 +330,7 @@ class Simulation:
             stop.restore()
             progress.close()
             self.wall_seconds = time.perf_counter() - loop_start
-        if self.state.step % out["every"] != 0 and self.steps_this_run:
-            self.record_row(self.dt_prev, self.last_cfl, self.stepper.kinetic_energy(self.state))
+        self._record_last_row()
         if out["fields_final"] and self.run_counters["last_fields_step"] != self.state.step:
             self._write_fields()
         if out["checkpoint_final"]:
@@ -349,8 +353,7 @@ class Simulation:
 
     def _stop_on_signal(self, signum: int) -> None:
         """After a complete step: checkpoint, summary with status "interrupted", then RunInterrupted."""
-        if self.state.step % self.output_cfg["every"] != 0 and self.steps_this_run:
-            self.record_row(self.dt_prev, self.last_cfl, self.stepper.kinetic_energy(self.state))
+        self._record_last_row()
         self.write_checkpoint()
         self.timeseries.close()
         name = _signal_name(signum)
