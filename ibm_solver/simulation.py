@@ -45,6 +45,7 @@ logger = logging.getLogger(__name__)
 CHECKPOINT_NAME = "checkpoint.h5"
 TIMESERIES_NAME = "timeseries.h5"
 SUMMARY_NAME = "summary.json"
+WALL_TOTAL_KEY = "wall_s_total"  # checkpoint run attribute: run-loop wall time of all segments so far [s]
 CFL_FIXED_DT_LIMIT = 1.7
 CFL_RUNAWAY_FACTOR = 2.0
 DT_GROWTH_LIMIT = 1.5  # an adaptive dt grows by at most this factor per step
@@ -139,8 +140,12 @@ class Simulation:
         self.last_cfl = 0.0
         self.last_max_divergence = None
         self._rate_cache: dict = {}   # {(step, t): convective rate} of the state after the last step
-        self.wall_seconds = 0.0
+        self.wall_seconds = 0.0          # run-loop wall time of this process [s]
         self.steps_this_run = 0
+        # run-loop wall time of the earlier segments up to the checkpoint restarted from [s]; None: unknown
+        # (a checkpoint written before this was recorded). Work lost after a crash is not counted.
+        self.wall_seconds_before = 0.0
+        self._loop_start: float | None = None
         # schedule counters, saved in checkpoints
         self.run_counters = {"fields_count": 0, "fields_at_done": 0, "fields_every_done": 0,
                              "last_fields_step": -1}
@@ -150,6 +155,8 @@ class Simulation:
             self.dt_prev = info.dt_prev
             self.run_counters.update({k: int(v) for k, v in info.run.items() if k in self.run_counters})
             self.restarted_from = info.step
+            before = info.run.get(WALL_TOTAL_KEY)
+            self.wall_seconds_before = None if before is None else float(before)
             logger.info("restarting from %s at step %d, t = %.6g", self.checkpoint_path, info.step, info.t)
         else:
             set_initial_field(self.state, self.decomposition, case["initial"])
@@ -245,9 +252,23 @@ class Simulation:
         self.run_counters["fields_count"] = self.fields.count
         self.run_counters["last_fields_step"] = self.state.step
 
+    def loop_wall_seconds(self) -> float:
+        """Run-loop wall time of this process so far [s] (live while the loop runs)."""
+        return self.wall_seconds if self._loop_start is None else time.perf_counter() - self._loop_start
+
+    def wall_seconds_total(self) -> float | None:
+        """Run-loop wall time summed over every segment that led to the current state [s] (None: unknown)."""
+        if self.wall_seconds_before is None:
+            return None
+        return self.wall_seconds_before + self.loop_wall_seconds()
+
     def write_checkpoint(self) -> None:
+        run = dict(self.run_counters)
+        total = self.wall_seconds_total()
+        if total is not None:
+            run[WALL_TOTAL_KEY] = float(total)
         write_checkpoint(self.checkpoint_path, self.decomposition, self.state, self.dt_prev,
-                         self.case.fingerprint, self.case.name, dict(self.run_counters))
+                         self.case.fingerprint, self.case.name, run)
 
     # ------------------------------------------------------------------------------------ guards
     def _guard(self, dt: float, cfl: float, kinetic_energy: float) -> None:
@@ -288,7 +309,7 @@ class Simulation:
             self._write_fields_if_due()
         self.stepper.reset_timers()
         last_checkpoint_wall = time.perf_counter()
-        loop_start = time.perf_counter()
+        loop_start = self._loop_start = time.perf_counter()
         stop = StopRequest()
         try:
             stop.install()
@@ -330,6 +351,7 @@ class Simulation:
             stop.restore()
             progress.close()
             self.wall_seconds = time.perf_counter() - loop_start
+            self._loop_start = None
         self._record_last_row()
         if out["fields_final"] and self.run_counters["last_fields_step"] != self.state.step:
             self._write_fields()
@@ -379,8 +401,8 @@ class Simulation:
             fill(self.state, self.state.t)
 
     def summary(self, status: str, reason: str | None = None) -> dict:
-        steps = self.steps_this_run
-        ns = self.wall_seconds / (steps * self.cells) * 1e9 if steps else float("nan")
+        steps, wall = self.steps_this_run, self.loop_wall_seconds()
+        ns = wall / (steps * self.cells) * 1e9 if steps else float("nan")
         stage_ns = {}
         for name, seconds in getattr(self.stepper, "stage_seconds", {}).items():
             stage_ns[name] = seconds / (steps * self.cells) * 1e9 if steps else float("nan")
@@ -391,7 +413,7 @@ class Simulation:
             "status": status, "case_name": self.case.name, "case_source": self.case.source,
             "fingerprint": self.case.fingerprint, "grid_shape": list(self.grid.shape), "cells": self.cells,
             "steps": steps, "final_step": int(self.state.step), "restarted_from_step": self.restarted_from,
-            "wall_s": self.wall_seconds, "final_t": float(self.state.t), "last_dt": self.dt_prev,
+            "wall_s": wall, "wall_s_total": self.wall_seconds_total(), "final_t": float(self.state.t), "last_dt": self.dt_prev,
             "last_cfl": self.last_cfl, "kinetic_energy": ke, "max_divergence": div,
             "ns_per_cell_step": ns, "stage_ns_per_cell_step": stage_ns,
         }

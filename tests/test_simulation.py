@@ -64,6 +64,23 @@ def test_restart_reproduces_uninterrupted_run_bit_for_bit(tmp_path):
         assert np.array_equal(ts_a[col], ts_b[col]), col
 
 
+def test_total_wall_time_adds_up_over_restarts(tmp_path):
+    half = Simulation(case_with(time={"steps": 8}), tmp_path, progress="none")
+    first = half.run()
+    with h5py.File(tmp_path / "checkpoint.h5", "r") as f:
+        saved = float(f["run"].attrs["wall_s_total"])
+    assert saved == first["wall_s_total"] == first["wall_s"] > 0.0
+    resumed = Simulation(case_with(), tmp_path, restart=True, progress="none")
+    second = resumed.run()
+    assert second["steps"] == 8 and second["wall_s"] > 0.0
+    assert second["wall_s_total"] == pytest.approx(saved + second["wall_s"], rel=1e-12)
+    # a checkpoint without the record (older format) gives an unknown total, not a wrong one
+    with h5py.File(tmp_path / "checkpoint.h5", "a") as f:
+        del f["run"].attrs["wall_s_total"]
+    third = Simulation(case_with(time={"steps": 20}), tmp_path, restart=True, progress="none").run()
+    assert third["wall_s_total"] is None and third["wall_s"] > 0.0
+
+
 def test_restart_of_another_case_refused(tmp_path):
     Simulation(case_with(time={"steps": 2}), tmp_path, progress="none").run()
     from ibm_solver.errors import CaseError

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-import time
 
 import h5py
 import numpy as np
@@ -203,7 +202,6 @@ class FlappingRun:
         sim.step_hooks.append(self._after_step)
         self._write_checkpoint = sim.write_checkpoint
         sim.write_checkpoint = self._checkpoint
-        self._start_wall = time.perf_counter()
 
     # -- hooks ------------------------------------------------------------------------------------
     def _after_step(self, sim) -> None:
@@ -222,9 +220,6 @@ class FlappingRun:
             if self.is_root:
                 self.downwash.write(self.out_dir / DOWNWASH_NAME)
             base = sim.summary(status="running")   # collective
-            wall = time.perf_counter() - self._start_wall
-            base["wall_s"] = wall
-            base["ns_per_cell_step"] = wall / max(sim.steps_this_run * sim.cells, 1) * 1e9
             summary = self.summary(base)
             if self.is_root:
                 write_json_atomic(self.out_dir / SUMMARY_NAME, summary)
@@ -272,7 +267,6 @@ class FlappingRun:
         return out
 
     def run(self) -> dict:
-        self._start_wall = time.perf_counter()
         try:
             base = self.simulation.run()
         except RunInterrupted as stop:   # checkpoint written: keep the period means and the downwash too
