@@ -35,15 +35,33 @@ def test_richardson_is_exact_for_the_assumed_order(p):
     assert err == pytest.approx((f(0.04, p) - 0.4) / 0.4, rel=1e-9)
 
 
-def test_table_from_run_directories(tmp_path):
+def fake_runs(tmp_path, grids):
+    """Run directories with a case.toml (spacing, plate) and a one-period summary.json each."""
     runs = []
-    for name, delta, t, p1 in (("draft", 0.10, 0.10, 700.0), ("coarse", 0.06, 0.06, 600.0), ("medium", 0.04, 0.06, 560.0)):
+    for name, delta, t, p1 in grids:
         d = tmp_path / name
         d.mkdir()
         (d / "case.toml").write_text(f'[grid]\nx = {{ delta = {delta} }}\n[wing]\nthickness = {t}\n')
         period = {"index": 1, "C_L": 0.5, "C_D": 0.5, "C_P_aero": 0.4, "F_Y_pair_mN": 60.0, "P_aero_pair_mW": p1}
         (d / "summary.json").write_text(json.dumps({"case_name": name, "cells": 10, "periods": [period]}))
         runs.append(d)
+    return runs
+
+
+def test_runs_on_the_same_spacing_get_no_extrapolation(tmp_path):
+    # the two finest share delta = 0.06 (e.g. a taller fine box): no Richardson, no observed order
+    runs = fake_runs(tmp_path, (("draft", 0.10, 0.10, 700.0), ("coarse", 0.06, 0.10, 600.0),
+                                ("tallbox", 0.06, 0.10, 590.0)))
+    out = tmp_path / "out"
+    assert gc.main([str(r) for r in runs] + ["--out", str(out)]) == 0
+    row = json.loads((out / "table.json").read_text())["rows"][0]
+    assert len(row["grids"]) == 3
+    assert "richardson" not in row and "observed_order" not in row
+
+
+def test_table_from_run_directories(tmp_path):
+    runs = fake_runs(tmp_path, (("draft", 0.10, 0.10, 700.0), ("coarse", 0.06, 0.06, 600.0),
+                                ("medium", 0.04, 0.06, 560.0)))
     out = tmp_path / "out"
     assert gc.main([str(r) for r in runs] + ["--out", str(out)]) == 0
     info = json.loads((out / "table.json").read_text())

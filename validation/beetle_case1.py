@@ -87,7 +87,7 @@ def grid_check(run_dir: Path, other: Path, results: Path, period: float) -> None
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--grid", default="coarse", choices=("draft", "coarse", "medium", "paper"))
+    p.add_argument("--grid", default="coarse", choices=("draft", "draft_tallbox", "coarse", "medium", "paper"))
     p.add_argument("--run-dir", help="default: runs/beetle_case1_<grid>")
     p.add_argument("--restart", action="store_true", help="continue the run from its checkpoint")
     p.add_argument("--report-only", action="store_true", help="do not run; report on the run directory")
@@ -126,6 +126,7 @@ def main() -> int:
             "command": " ".join(["ibm-solver", "run", str(case.relative_to(ROOT)), "--out", str(run_dir)]
                                 + (["--restart"] if args.restart else [])),
             "machine": machine(), "wall_s_this_invocation": wall, "wall_s_run_loop": summary.get("wall_s"),
+            "wall_s_run_loop_all_segments": summary.get("wall_s_total"),
             "steps": summary.get("steps"), "cells": summary.get("cells"), "status": summary.get("status"),
             "t_over_T_reached": numbers["t_over_T_reached"], "complete_periods": done,
             "ns_per_cell_step": summary.get("ns_per_cell_step"),

@@ -80,14 +80,14 @@ def main(argv=None) -> int:
         row = {"period": index, "grids": [{"delta": g["delta"], "thickness": g["thickness"], "name": g["name"],
                                             **{q: g["periods"][index][q] for q in QUANTITIES}} for g in have]}
         same = [g for g in have if g["thickness"] == have[-1]["thickness"]]
-        if len(same) >= 2:
+        if len(same) >= 2 and same[-2]["delta"] > same[-1]["delta"] * (1.0 + 1e-9):
             coarse, fine = same[-2], same[-1]
             r = coarse["delta"] / fine["delta"]
             row["richardson"] = {"fine": fine["delta"], "coarse": coarse["delta"], "ratio": r, "estimates": {
                 q: {f"p{p}": dict(zip(("extrapolated", "fine_error"),
                                       richardson(fine["periods"][index][q], coarse["periods"][index][q], r, p)))
                     for p in (1, 2)} for q in QUANTITIES}}
-        if len(have) >= 3:
+        if len(have) >= 3 and len({g["delta"] for g in have[-3:]}) == 3:
             g3, g2, g1 = have[-3:]
             row["observed_order"] = {
                 "deltas": [g3["delta"], g2["delta"], g1["delta"]],
