@@ -170,3 +170,12 @@ def test_vortex_section_interpolates_the_snapshot_on_the_span_normal_plane(tmp_p
     assert abs(np.arctan2(abs(d[0]), abs(d[1]))) == pytest.approx(abs(float(angles.eta)) % np.pi, abs=1e-9)
     shots = write_vortex_figure(tmp_path / "fig.png", setup, tmp_path)
     assert (tmp_path / "fig.png").stat().st_size > 0 and shots[0]["t_over_T"] == pytest.approx(0.3)
+
+
+def test_report_header_states_the_restart_and_the_wall_time_of_all_segments():
+    from ibm_solver.flapping.report import _steps_and_wall
+    assert _steps_and_wall({"steps": 10, "wall_s": 2.5, "restarted_from_step": None}) == "10 steps in 2.5 s"
+    resumed = _steps_and_wall({"steps": 10, "wall_s": 2.5, "restarted_from_step": 40, "wall_s_total": 9.75})
+    assert resumed == "10 steps in 2.5 s since the restart from step 40, 9.75 s over all segments"
+    unknown = _steps_and_wall({"steps": 10, "wall_s": 2.5, "restarted_from_step": 40})
+    assert "since the restart from step 40" in unknown and "not recorded" in unknown

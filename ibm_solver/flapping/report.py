@@ -102,6 +102,18 @@ def _downwash_figure(path, profile, model, index, y_plane):
     plt.close(fig)
 
 
+def _steps_and_wall(summary: dict) -> str:
+    """'N steps in W s', with the restart step and the all-segment wall time when the run was resumed."""
+    text = f"{summary.get('steps')} steps in {_fmt(summary.get('wall_s'), 5)} s"
+    start = summary.get("restarted_from_step")
+    if start is not None:
+        text += f" since the restart from step {start}"
+        total = summary.get("wall_s_total")
+        text += (f", {_fmt(total, 5)} s over all segments" if total is not None
+                 else " (earlier segments' wall time not recorded)")
+    return text
+
+
 def _resolution_line(run) -> str:
     """Fine-box spacing per axis and plate thickness, in c_mean."""
     deltas = [run.case["grid"][a].get("delta") for a in "xyz"]
@@ -130,11 +142,12 @@ def write_report(run_dir, out_dir=None, case_path=None) -> dict:
     numbers = {"run_dir": str(run_dir), "period": run.period, "complete_periods": done,
                "t_over_T_reached": t_end / run.period,
                "period_used_for_5": target, "cells": run.summary.get("cells"), "steps": run.summary.get("steps"),
-               "wall_s": run.summary.get("wall_s"), "models": {k: {"means": m.means, "pair": m.pair}
+               "wall_s": run.summary.get("wall_s"), "wall_s_total": run.summary.get("wall_s_total"),
+               "restarted_from_step": run.summary.get("restarted_from_step"), "models": {k: {"means": m.means, "pair": m.pair}
                                                                for k, m in models.items()}}
     lines = [f"# CFD against the quasi-steady model: `{run.case.name}`", "",
              f"Run directory `{run_dir}`; grid {run.summary.get('grid_shape')} = {run.summary.get('cells')} cells; "
-             f"{run.summary.get('steps')} steps in {_fmt(run.summary.get('wall_s'), 5)} s "
+             f"{_steps_and_wall(run.summary)} "
              f"(status {run.summary.get('status', 'unknown')}); one period T = {run.period:.4f} c_mean/U; "
              f"reached t/T = {t_end / run.period:.3f}.", "",
              _resolution_line(run), "",
