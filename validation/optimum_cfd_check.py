@@ -50,7 +50,8 @@ def main(argv=None) -> int:
     if not rows:
         return 1
     base = rows[0]
-    lines = ["# CFD check of the quasi-steady optima (coarse beetle grid)", "",
+    lines = ["# CFD check of the quasi-steady optima", "",
+             "Runs: " + ", ".join(f"`{r['run']}` ({r['cells']:,} cells)" for r in rows) + ".", "",
              f"CFD: last complete period of each run; model: steady w(z), same case file. Changes are relative to "
              f"the first row (`{base['run']}`), so that the grid's bias, common to all rows, largely cancels.", "",
              "| run | period | CFD 2F_Y [mN] | model 2F_Y | CFD 2P_aero [mW] | model 2P_aero | CFD eta | model eta "
