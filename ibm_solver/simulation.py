@@ -309,7 +309,7 @@ class Simulation:
             self._write_fields_if_due()
         self.stepper.reset_timers()
         last_checkpoint_wall = time.perf_counter()
-        loop_start = self._loop_start = time.perf_counter()
+        self._loop_start = time.perf_counter()
         stop = StopRequest()
         try:
             stop.install()
@@ -345,12 +345,11 @@ class Simulation:
                 signum = self._agreed_signal(stop.signum)
                 if signum:
                     progress.close()
-                    self.wall_seconds = time.perf_counter() - loop_start
                     self._stop_on_signal(signum)
         finally:
             stop.restore()
             progress.close()
-            self.wall_seconds = time.perf_counter() - loop_start
+            self.wall_seconds = self.loop_wall_seconds()
             self._loop_start = None
         self._record_last_row()
         if out["fields_final"] and self.run_counters["last_fields_step"] != self.state.step:
@@ -413,7 +412,8 @@ class Simulation:
             "status": status, "case_name": self.case.name, "case_source": self.case.source,
             "fingerprint": self.case.fingerprint, "grid_shape": list(self.grid.shape), "cells": self.cells,
             "steps": steps, "final_step": int(self.state.step), "restarted_from_step": self.restarted_from,
-            "wall_s": wall, "wall_s_total": self.wall_seconds_total(), "final_t": float(self.state.t), "last_dt": self.dt_prev,
+            "wall_s": wall, "wall_s_total": self.wall_seconds_total(), "final_t": float(self.state.t),
+            "last_dt": self.dt_prev,
             "last_cfl": self.last_cfl, "kinetic_energy": ke, "max_divergence": div,
             "ns_per_cell_step": ns, "stage_ns_per_cell_step": stage_ns,
         }

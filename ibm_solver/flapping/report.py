@@ -143,8 +143,8 @@ def write_report(run_dir, out_dir=None, case_path=None) -> dict:
                "t_over_T_reached": t_end / run.period,
                "period_used_for_5": target, "cells": run.summary.get("cells"), "steps": run.summary.get("steps"),
                "wall_s": run.summary.get("wall_s"), "wall_s_total": run.summary.get("wall_s_total"),
-               "restarted_from_step": run.summary.get("restarted_from_step"), "models": {k: {"means": m.means, "pair": m.pair}
-                                                               for k, m in models.items()}}
+               "restarted_from_step": run.summary.get("restarted_from_step"),
+               "models": {k: {"means": m.means, "pair": m.pair} for k, m in models.items()}}
     lines = [f"# CFD against the quasi-steady model: `{run.case.name}`", "",
              f"Run directory `{run_dir}`; grid {run.summary.get('grid_shape')} = {run.summary.get('cells')} cells; "
              f"{_steps_and_wall(run.summary)} "
