@@ -103,18 +103,26 @@ class ControlVolumeForces:
 
     def add(self, k: int, ib: int, points, forcing: np.ndarray, u_before: np.ndarray,
             u_after: np.ndarray, conv_now: np.ndarray, conv_prev: np.ndarray | None, dt: float,
-            pose) -> None:
+            pose, momentum_points: np.ndarray | None = None) -> None:
         """Add substep k's contribution of component ``points.comp`` of body ``ib``.
 
         All arrays are per point of ``points`` (a ComponentPoints): forcing f, u^{k-1}, u^k,
-        N(u^{k-1}), N(u^{k-2}) (None: zero).  ``pose`` = (R, x0) at the substep's time."""
+        N(u^{k-1}), N(u^{k-2}) (None: zero).  ``pose`` = (R, x0) at the substep's time.
+        ``momentum_points`` (bool per point, None: all): the points whose du/dt + div(uu) enter the
+        integral; the others contribute -f only (a sheet: its forcing points are fluid, not body)."""
         if points.size == 0:
             return
         body = self.bodies[ib]
         acc = self._acc[ib]
-        g = -forcing + (u_after - u_before) / dt + RK3_GAMMA[k] * conv_now
-        if conv_prev is not None and RK3_ZETA[k] != 0.0:
-            g += RK3_ZETA[k] * conv_prev
+        if momentum_points is None:
+            g = -forcing + (u_after - u_before) / dt + RK3_GAMMA[k] * conv_now
+            if conv_prev is not None and RK3_ZETA[k] != 0.0:
+                g += RK3_ZETA[k] * conv_prev
+        else:
+            momentum = (u_after - u_before) / dt + RK3_GAMMA[k] * conv_now
+            if conv_prev is not None and RK3_ZETA[k] != 0.0:
+                momentum += RK3_ZETA[k] * conv_prev
+            g = -forcing + np.where(momentum_points, momentum, 0.0)
         g *= points.volume
         c = points.comp
         acc.force[c] += g.sum()

@@ -10,7 +10,7 @@ Non-dimensional planform quantities use ``r = (z - l) / R`` (fraction of the roo
 ``c_hat = c / c_mean`` and ``d_hat = d / c``.  Planforms:
 
 * :class:`BetaPlanform`: Ellington's (1984) beta distribution (spec Part II eq. 2.4, in the form
-  fixed by ``shared/reference/README.md`` item 3) with ``d_hat`` linear from root to tip (eq. 2.5);
+  fixed by ``validation/reference/README.md`` correction 3) with ``d_hat`` linear from root to tip (eq. 2.5);
 * :class:`TablePlanform`: tabulated ``(r, c_hat, d_hat)``, linearly interpolated.
 
 Moments (spec Part I after eq. 5.14 and eq. 5.20, Appendix A eq. A.2 and A.16), with

@@ -2,7 +2,7 @@
 
     python scripts/paper_grid_counts.py [--ratio 1.06]
 
-Prints, for grids I, II and III of ../shared/reference/beetle.toml, the counts our "uniform fine box +
+Prints, for grids I, II and III of validation/reference/beetle.toml, the counts our "uniform fine box +
 geometric stretching" generator gives with the paper's fine boxes, domain and delta_min, against the paper's.
 """
 import argparse
@@ -11,7 +11,7 @@ import tomllib
 
 from ibm_solver.grid import Axis, stretched_nodes
 
-REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "beetle.toml"
+REFERENCE = Path(__file__).resolve().parents[1] / "validation" / "reference" / "beetle.toml"
 
 
 def main():

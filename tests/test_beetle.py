@@ -27,7 +27,7 @@ from ibm_solver.casefile.model import load_model_sections
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "cases"
-REFERENCE = ROOT.parent / "shared" / "reference" / "beetle.toml"
+REFERENCE = ROOT / "validation" / "reference" / "beetle.toml"
 
 
 def raw_case(name="beetle_case1_coarse"):
@@ -117,12 +117,15 @@ def test_wing_through_the_symmetry_plane_is_refused():
     assert e.value.key == "kinematics" and "symmetry" in str(e.value)
 
 
-def test_plate_too_thin_for_the_grid_is_refused(tmp_path):
+def test_slab_plate_too_thin_for_the_grid_is_refused(tmp_path):
     raw = small_raw()
     raw["wing"]["thickness"] = 0.1            # delta = 0.15 in the fine box
+    raw["bodies"]["body"][0]["plate_model"] = "slab"
     with pytest.raises(CaseError) as e:
         FlappingRun(case_from_dict(raw, "x.toml"), tmp_path / "run", progress="none")
     assert e.value.key == "bodies.wing.thickness"
+    raw["bodies"]["body"][0]["plate_model"] = "sheet"    # a sheet has no thickness to resolve
+    FlappingRun(case_from_dict(raw, "x.toml"), tmp_path / "run2", progress="none")
 
 
 def test_reynolds_number_must_match_the_fluid():

@@ -21,7 +21,7 @@ from ibm_solver.timestepper import TimeStepper
 
 pytestmark = pytest.mark.usefixtures("single_thread")
 
-BENCHMARKS = Path(__file__).resolve().parents[2] / "shared" / "reference" / "benchmarks.toml"
+BENCHMARKS = Path(__file__).resolve().parents[1] / "validation" / "reference" / "benchmarks.toml"
 MARCHI_2009_RE100 = {"u_centreline_min": -0.2140424, "v_centreline_max": 0.1795728,
                      "v_centreline_min": -0.2538030}
 

@@ -21,7 +21,7 @@ def _points(comp, xyz, vb, vol):
     z = np.zeros(n)
     return ComponentPoints(comp, np.arange(n), np.zeros((n, 3), np.int64), np.asarray(xyz, float),
                            np.asarray(vol, float), np.ones(n, bool), np.ones(n, bool), z, np.zeros((n, 6), np.int64),
-                           np.zeros((n, 6)), np.asarray(vb, float))
+                           np.zeros((n, 6)), np.asarray(vb, float), np.ones((n, 2), bool))
 
 
 def test_accumulator_force_torque_power_strips():

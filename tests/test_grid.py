@@ -8,7 +8,7 @@ import pytest
 
 from ibm_solver.grid import Axis, Grid, stretched_nodes, uniform_nodes
 
-REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "beetle.toml"
+REFERENCE = Path(__file__).resolve().parents[1] / "validation" / "reference" / "beetle.toml"
 
 
 def test_axis_geometry_uniform():

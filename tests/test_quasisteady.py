@@ -18,7 +18,7 @@ from ibm_solver.casefile.model import load_model_case
 from ibm_solver.wing import BetaPlanform, Wing
 
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCE = Path("/work/shared/reference/revolving_wings.toml")
+REFERENCE = ROOT / "validation" / "reference" / "revolving_wings.toml"
 RHO, NU = 1.225, 1.494e-5
 BEST_FIT = dict(phi_m=1.53, phi_0=0.09, K=0.71, eta_m=0.98, eta_0=0.04, C_eta=2.09, Phi_eta=-1.46)
 
@@ -54,7 +54,6 @@ class Revolving:
 
 # --- revolving-wing coefficients ----------------------------------------------------------------------
 
-@pytest.mark.skipif(not REFERENCE.exists(), reason="shared reference data not mounted")
 def test_table_a1_drag_at_zero_reproduced_to_the_rounding_of_its_inputs():
     rows = tomllib.loads(REFERENCE.read_text())["table_a1"]
     for row in rows:

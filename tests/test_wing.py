@@ -21,7 +21,7 @@ def beetle_wing(offset_over_cmean=0.3, planform=None):
 
 
 def test_readme_check_values():
-    # shared/reference/README.md item 3: r1 = 0.5 gives r2 = 0.5593 and p = q ~ 1.49
+    # validation/reference/README.md, correction 3: r1 = 0.5 gives r2 = 0.5593 and p = q ~ 1.49
     p, q = beta_shape_parameters(0.5)
     assert ellington_r2(0.5) == pytest.approx(0.5593, abs=5e-5)
     assert p == pytest.approx(q, rel=1e-12)

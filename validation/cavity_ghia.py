@@ -22,9 +22,9 @@ from ibm_solver.casefile.loader import case_from_dict
 from ibm_solver.simulation import Simulation
 
 HERE = Path(__file__).resolve().parent
-REFERENCE = HERE.parents[1] / "shared" / "reference" / "benchmarks.toml"
+REFERENCE = HERE / "reference" / "benchmarks.toml"
 
-# Ghia, Ghia & Shin (1982), Tables I and II, Re = 400 (not in ../shared/reference; the values are the
+# Ghia, Ghia & Shin (1982), Tables I and II, Re = 400 (not in reference/benchmarks.toml; the values are the
 # extremes of the tabulated centreline velocities).
 GHIA_RE400 = {"u_centreline_min": -0.32726, "y_at_u_min": 0.2813,
               "v_centreline_max": 0.30203, "x_at_v_max": 0.2266,
@@ -39,7 +39,7 @@ CONVERGED = {100: {"u_centreline_min": -0.2140424, "v_centreline_max": 0.1795728
 
 
 def reference_extremes(re: float) -> dict:
-    table = tomllib.loads(REFERENCE.read_text())["cavity_ghia_1982"] if REFERENCE.exists() else {}
+    table = tomllib.loads(REFERENCE.read_text())["cavity_ghia_1982"]
     key = f"re{int(re)}"
     if key in table:
         return table[key]

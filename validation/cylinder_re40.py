@@ -36,13 +36,10 @@ def main():
     case = common.load("cylinder_re40", args.delta, args.end_time, args.cfl, common.parse_ranges(args.range))
     forcing, ts, st, grid, wall = common.run_case(case, every=200)
     t, cf = common.coefficients(forcing, case, grid)
-    bench = common.ROOT.parent.parent / "shared/reference/benchmarks.toml"
-    cd_lo, cd_hi = (1.51, 1.58)
-    lr_lo, lr_hi = (2.13, 2.35)
-    if bench.exists():
-        ref = tomllib.loads(bench.read_text())
-        cd_lo, cd_hi = ref["cylinder"]["re40"]["CD"]
-        lr_lo, lr_hi = ref["cylinder"]["re40"]["recirculation_length_over_D"]
+    bench = common.ROOT / "reference" / "benchmarks.toml"
+    ref = tomllib.loads(bench.read_text())
+    cd_lo, cd_hi = ref["cylinder"]["re40"]["CD"]
+    lr_lo, lr_hi = ref["cylinder"]["re40"]["recirculation_length_over_D"]
     n = max(len(t) // 10, 1)
     cd = float(np.mean(cf[-n:, 0]))
     earlier = t <= t[-1] - 10.0

@@ -13,7 +13,9 @@ rotation_deg = [0.0, 0.0, 0.0]    # R = Rz Ry Rx, angles about x, y, z (degrees)
 radius = 0.5                      # cylinder, sphere
 length = 0.0                      # cylinder: 0 = infinite along body z (2D or periodic span)
 half_size = [0.5, 0.5, 0.5]       # box
-thickness = 0.06                  # plate (and wing: from the wing when absent)
+thickness = 0.06                  # plate (and wing: from the wing when absent); used by plate_model = "slab"
+plate_model = "sheet"             # plate, wing: "sheet" (zero thickness, forced from both sides: the
+                                  # thin-plate limit) or "slab" (the finite thickness, forced from outside)
 chord = 1.0                       # plate: constant chord, centred on body Y = 0
 span = [-0.5, 0.5]                # plate: body-Z range
 motion = "fixed"      # fixed | constant_velocity | sinusoidal | impulsive | wing
@@ -60,6 +62,7 @@ BODY_SPECS = {
     "length": Spec(float, 0.0, lo=0.0),
     "half_size": Spec(list, None, length=3, lo=0.0),
     "thickness": Spec(float, None, lo=0.0, lo_open=True),
+    "plate_model": Spec(str, "sheet", choices=("sheet", "slab")),
     "chord": Spec(float, None, lo=0.0, lo_open=True),
     "span": Spec(list, None, length=2, lo=-math.inf, hi=math.inf),
     "motion": Spec(str, "fixed", choices=MOTIONS),
@@ -115,13 +118,14 @@ def load_body_sections(case: Mapping[str, Any]) -> dict:
 def build_bodies(section: Mapping[str, Any], wing=None, kinematics=None) -> list:
     """Body objects for a validated [bodies] section (``wing``, ``kinematics``: for 'wing' bodies)."""
     from ..immersed import (Body, Box, ConstantVelocity, Cylinder, FixedMotion, ImpulsiveStart,
-                            Plate, SinusoidalTranslation, Sphere, rotation_xyz)
+                            Plate, Sheet, SinusoidalTranslation, Sphere, rotation_xyz)
 
     out = []
     for b in section["body"]:
         R = rotation_xyz(b["rotation_deg"])
         x0 = np.asarray(b["centre"], float)
         shape_name = b["shape"]
+        plate_class = Sheet if b["plate_model"] == "sheet" else Plate
         if shape_name == "cylinder":
             shape = Cylinder(b["radius"], None if b["length"] == 0 else b["length"])
         elif shape_name == "sphere":
@@ -129,11 +133,11 @@ def build_bodies(section: Mapping[str, Any], wing=None, kinematics=None) -> list
         elif shape_name == "box":
             shape = Box(tuple(float(h) for h in b["half_size"]))
         elif shape_name == "plate":
-            shape = Plate.rectangular(b["thickness"], b["chord"], b["span"][0], b["span"][1])
+            shape = plate_class.rectangular(b["thickness"], b["chord"], b["span"][0], b["span"][1])
         else:
             if wing is None or kinematics is None:
                 raise CaseError(f"bodies.{b['name']}.shape", "a 'wing' body needs the case's wing and kinematics")
-            shape = Plate.from_wing(wing)
+            shape = plate_class.from_wing(wing)
         kind = b["motion"]
         if kind == "fixed":
             motion = FixedMotion(x0, R)

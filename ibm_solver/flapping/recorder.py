@@ -9,6 +9,13 @@ so a restart drops the rows after the checkpoint) with
   Fx Fy Fz, Tx Ty Tz, P       inertial force, torque about the shoulder, aerodynamic power (rho = U = c_mean = 1)
   L, D, F_Y, F_Y_eq28         lift, drag (spec 5.9), inertial vertical force, Part II (2.8) form
   C_L C_D C_FY C_P            2 F / AR, 2 P / AR (one wing)
+  F_n F_c F_s                 the force in wing components (Q^T F, Q = Rz(-beta) Ry(phi) Rz(eta)): plate
+                              normal (wing x), chordwise (wing y, > 0 towards the leading edge), spanwise
+  C_N C_T                     2 F_n / AR and 2 (-F_c) / AR (chordwise towards the trailing edge)
+  P_sweep P_pitch             -omega_sweep . T and -omega_pitch . T: the power split into its sweep
+                              (phidot about the stroke-plane normal) and pitch (etadot about the span)
+                              parts, from the step's torque about the shoulder and omega at t
+  C_P_sweep C_P_pitch         2 P_sweep / AR, 2 P_pitch / AR
   phi eta dphi                the kinematics at t (rad, rad per CFD time unit)
   strip.NN.{Fx,Fy,Fz,P,L,D}   the same per spanwise strip NN (equal strips of the body's span)
 
@@ -40,6 +47,14 @@ MAIN_COLUMNS = {
     "F_Y_eq28": "vertical force of Part II eq. (2.8) (no spanwise force)",
     "C_L": "lift coefficient 2 L / AR", "C_D": "drag coefficient 2 D / AR", "C_FY": "2 F_Y / AR",
     "C_P": "power coefficient 2 P / AR",
+    "F_n": "plate-normal force (wing x component of the force)",
+    "F_c": "chordwise force (wing y component, > 0 towards the leading edge)",
+    "F_s": "spanwise force (wing z component)",
+    "C_N": "plate-normal force coefficient 2 F_n / AR",
+    "C_T": "chordwise force coefficient towards the trailing edge, -2 F_c / AR",
+    "P_sweep": "sweep power -omega_sweep . T (rho U^3 c_mean^2)",
+    "P_pitch": "pitch power -etadot T_z,wing (rho U^3 c_mean^2)",
+    "C_P_sweep": "2 P_sweep / AR", "C_P_pitch": "2 P_pitch / AR",
     "phi": "sweep angle at t (rad)", "eta": "pitch angle at t (rad)", "dphi": "sweep rate at t (rad per c_mean/U)",
 }
 STRIP_QUANTITIES = ("Fx", "Fy", "Fz", "P", "L", "D")
@@ -98,9 +113,15 @@ class ForceRecorder:
         self.t_last = t
         a = kin.dimensional.sample(t * kin.time_unit)
         phi, eta, dphi = float(a.phi), float(a.eta), float(a.dphi) * kin.time_unit
+        deta = float(a.deta) * kin.time_unit
         Q = kin.pose(t)[0]
         area = s.reference_area
         fw = Q.T @ rec.force
+        tw = Q.T @ rec.torque
+        # omega in wing components (kinematics.Kinematics.omega_psi): sweep (phidot sin eta, phidot cos eta, 0),
+        # pitch (0, 0, etadot)
+        p_sweep = -dphi * (math.sin(eta) * tw[0] + math.cos(eta) * tw[1])
+        p_pitch = -deta * tw[2]
         lift, drag = lift_drag(fw, eta, dphi)
         row = {"t": t, "step": int(rec.step), "dt": dt, "phi": phi, "eta": eta, "dphi": dphi,
                "Fx": rec.force[0], "Fy": rec.force[1], "Fz": rec.force[2],
@@ -108,7 +129,12 @@ class ForceRecorder:
                "L": float(lift), "D": float(drag), "F_Y": rec.force[1],
                "F_Y_eq28": float(vertical_force_eq28(fw, eta, phi, kin.dimensional.beta)),
                "C_L": float(force_coefficient(lift, area)), "C_D": float(force_coefficient(drag, area)),
-               "C_FY": float(force_coefficient(rec.force[1], area)), "C_P": float(power_coefficient(rec.power, area))}
+               "C_FY": float(force_coefficient(rec.force[1], area)), "C_P": float(power_coefficient(rec.power, area)),
+               "F_n": float(fw[0]), "F_c": float(fw[1]), "F_s": float(fw[2]),
+               "C_N": float(force_coefficient(fw[0], area)), "C_T": float(force_coefficient(-fw[1], area)),
+               "P_sweep": p_sweep, "P_pitch": p_pitch,
+               "C_P_sweep": float(power_coefficient(p_sweep, area)),
+               "C_P_pitch": float(power_coefficient(p_pitch, area))}
         if self.n_strips and rec.strips is not None:
             sw = rec.strips @ Q  # rows: wing-frame components of each strip's force
             sl, sd = lift_drag(sw, eta, dphi)

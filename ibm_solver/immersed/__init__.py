@@ -12,4 +12,4 @@ from .body import Body  # noqa: F401
 from .kim2001 import Kim2001Forcing  # noqa: F401
 from .motion import (ConstantVelocity, FixedMotion, ImpulsiveStart, RigidMotion,  # noqa: F401
                      SinusoidalTranslation, rotation_xyz, rotation_z)
-from .shapes import Box, Cylinder, Plate, Sphere  # noqa: F401
+from .shapes import Box, Cylinder, Plate, Sheet, Sphere  # noqa: F401

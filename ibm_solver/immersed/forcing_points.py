@@ -43,7 +43,8 @@ import numba
 import numpy as np
 
 from ..errors import CaseError
-from .shapes import level_at
+from .shapes import KIND_SHEET, level_at
+from .sheet_points import classify_sheet
 
 N_REFINE = 4        # regula-falsi refinements of each surface crossing
 BAND = 0.5          # body points: level <= BAND * (largest spacing to the point's neighbours)
@@ -64,6 +65,8 @@ class ComponentPoints:
     const       float (npts,)   constant part of the target velocity
     nbr, coef   int64/float (npts, 6) fluid neighbours and their coefficients (unused slots: coef 0)
     body_velocity float (npts,) this component of the rigid-body velocity at the points
+    cell_cut    bool  (npts, 2) sheets (:mod:`.sheet_points`): whether the cell below (0) / above (1) the
+                    point along its own axis is cut by the sheet; all True for bodies with an inside
     """
 
     comp: int
@@ -77,6 +80,7 @@ class ComponentPoints:
     nbr: np.ndarray
     coef: np.ndarray
     body_velocity: np.ndarray
+    cell_cut: np.ndarray
 
     @property
     def size(self) -> int:
@@ -328,7 +332,9 @@ def classify_component(grid, comp: int, body, t: float, band: float = BAND,
     lo, hi = body.inertial_bounds(R, x0)
     first, last, active = index_box(grid, comp, lo, hi, body.name)
     coords, widths = point_coordinates(grid, comp)
+    shape = body.shape
     # the band reaches less than one spacing beyond the body: one more point on each side
+    # (a sheet's forcing points lie within one spacing of it along a grid line: the same margin)
     for a, ax in enumerate(grid.axes):
         if active[a]:
             u0, u1 = unknown_range(ax, a == comp)
@@ -336,18 +342,20 @@ def classify_component(grid, comp: int, body, t: float, band: float = BAND,
     if index_limits is not None:
         for a, (lim_lo, lim_hi) in enumerate(index_limits):
             first[a], last[a] = max(first[a], lim_lo), min(last[a], lim_hi)
-    shape = body.shape
+    dims = np.array(grid.array_shape, np.int64)
+    if shape.kind == KIND_SHEET:
+        out = classify_sheet(shape.params, shape.table, R, x0, v0, om, comp, *coords, *widths,
+                             first, last, active, dims)
+        return ComponentPoints(comp, *out)
     ext = tuple(int(max(last[a] - first[a] + 1, 0)) + 2 for a in range(3))
     lev = np.empty(ext)
     if min(ext) > 2:
         _level_on_box(shape.kind, shape.params, shape.table, R, x0, *coords, first, last, lev)
     else:
         lev[...] = 1.0
-    dims = np.array(grid.array_shape, np.int64)
     out = _classify(shape.kind, shape.params, shape.table, R, x0, v0, om, comp, *coords, *widths,
                     first, last, active, dims, lev, float(band), float(max_fraction), N_REFINE)
-    flat, ijk, xyz, vol, inside, forcing, const, nbr, coef, vbody = out
-    return ComponentPoints(comp, flat, ijk, xyz, vol, inside, forcing, const, nbr, coef, vbody)
+    return ComponentPoints(comp, *out, np.ones((out[0].size, 2), np.bool_))
 
 
 def inside_mask_full(grid, comp: int, body, t: float) -> np.ndarray:

@@ -58,3 +58,79 @@ def scatter_mass_source(comp, ijk, is_forcing, target, body_velocity, cell_width
                 q[i - 1, cell - 1, k - 1] += contrib
             else:
                 q[i - 1, j - 1, cell - 1] += contrib
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _cell_of(comp, ijk, p, side):
+    """Interior-layout index (i, j, k) of the cell below (side 0) / above (side 1) point p along comp."""
+    i, j, k = ijk[p, 0] - 1, ijk[p, 1] - 1, ijk[p, 2] - 1
+    if comp == 0:
+        i += side
+    elif comp == 1:
+        j += side
+    else:
+        k += side
+    return i, j, k
+
+
+@numba.njit(cache=True, error_model="numpy")
+def mark_cut_cells(comp, ijk, cell_cut, cut, cells, count):
+    """cut (interior layout, bool) <- True at the cells that ``cell_cut`` marks (sheet_points); each newly
+    marked cell's flat index is appended to ``cells`` from position ``count``; returns the new count."""
+    n0, n1, n2 = cut.shape
+    for p in range(ijk.shape[0]):
+        for side in range(2):
+            if not cell_cut[p, side]:
+                continue
+            i, j, k = _cell_of(comp, ijk, p, side)
+            if i < 0 or j < 0 or k < 0 or i >= n0 or j >= n1 or k >= n2 or cut[i, j, k]:
+                continue
+            cut[i, j, k] = True
+            cells[count] = (i * n1 + j) * n2 + k
+            count += 1
+    return count
+
+
+@numba.njit(cache=True, error_model="numpy")
+def scatter_mass_source_in_cut(comp, ijk, is_forcing, target, body_velocity, cell_width, cut, q):
+    """As :func:`scatter_mass_source` (the face value (target - V), +1/dc below, -1/dc above), into the
+    cells where ``cut`` is True only."""
+    n0, n1, n2 = cut.shape
+    for p in range(ijk.shape[0]):
+        if not is_forcing[p]:
+            continue
+        val = target[p] - body_velocity[p]
+        if val == 0.0:
+            continue
+        for side in range(2):
+            i, j, k = _cell_of(comp, ijk, p, side)
+            if i < 0 or j < 0 or k < 0 or i >= n0 or j >= n1 or k >= n2 or not cut[i, j, k]:
+                continue
+            dc = cell_width[ijk[p, comp] + side]
+            q[i, j, k] += val / dc if side == 0 else -val / dc
+
+
+@numba.njit(cache=True, error_model="numpy")
+def cut_cell_totals(cells, count, q, wx, wy, wz):
+    """(sum of q dV, sum of dV) over the listed cells (flat interior indices; w* cell widths, halo layout)."""
+    n0, n1, n2 = q.shape
+    qv = 0.0
+    vol = 0.0
+    qf = q.reshape(-1)
+    for m in range(count):
+        c = cells[m]
+        i, j, k = c // (n1 * n2), (c // n2) % n1, c % n2
+        dv = wx[i + 1] * wy[j + 1] * wz[k + 1]
+        qv += qf[c] * dv
+        vol += dv
+    return qv, vol
+
+
+@numba.njit(cache=True, error_model="numpy")
+def shift_and_clear_cut_cells(cells, count, shift, q, cut):
+    """q -= shift on the listed cells, and clear their cut flags."""
+    qf = q.reshape(-1)
+    cf = cut.reshape(-1)
+    for m in range(count):
+        qf[cells[m]] -= shift
+        cf[cells[m]] = False

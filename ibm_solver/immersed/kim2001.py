@@ -25,7 +25,9 @@ import numpy as np
 from ..errors import CaseError
 from ..forces import ControlVolumeForces
 from .forcing_points import BAND, MAX_FRACTION, classify_component
-from .kernels import apply_targets, clear_mask, scatter_mass_source
+from .shapes import KIND_SHEET
+from .kernels import (apply_targets, clear_mask, cut_cell_totals, mark_cut_cells, scatter_mass_source,
+                      scatter_mass_source_in_cut, shift_and_clear_cut_cells)
 from .thin_plate import check_thickness
 
 logger = logging.getLogger(__name__)
@@ -68,6 +70,13 @@ class Kim2001Forcing:
         self._key = [None] * len(self.bodies)
         self._pose = [None] * len(self.bodies)
         self.forces = ControlVolumeForces(self.bodies, reduce=decomposition.allreduce_sum)
+        self._sheet = [b.shape.kind == KIND_SHEET for b in self.bodies]
+        self._cut = None      # cut-cell flags of a sheet (interior layout), cleared after each use
+        self.cut_cells = 0    # number of cells the last sheet cut (diagnostics)
+        for body, sheet in zip(self.bodies, self._sheet):
+            if sheet and self._blocks.any_split:
+                raise CaseError(f"bodies.{body.name}.plate_model",
+                                "a 'sheet' plate runs on one MPI rank; use plate_model = 'slab' under mpiexec")
         self.fresh_points = 0
         self.dead_points = 0
         self._k = 0
@@ -138,6 +147,9 @@ class Kim2001Forcing:
     def mass_source(self, q: np.ndarray) -> None:
         blocks = self._blocks
         for ib in range(len(self.bodies)):
+            if self._sheet[ib]:
+                self._sheet_mass_source(ib, q)
+                continue
             for c in range(3):
                 if not self._forced[c]:
                     continue
@@ -151,6 +163,31 @@ class Kim2001Forcing:
         if blocks.any_split:
             blocks.add_halo_faces(self, q)
 
+    def _sheet_mass_source(self, ib: int, q: np.ndarray) -> None:
+        """The source of a sheet's forcing faces in the cells it cuts, with its sum removed over them
+        (:mod:`.sheet_points`).  q is the sheet's alone in its cut cells only if no other body's
+        source lands there; the sum removed is that of q over the cut cells, whatever its origin."""
+        if self._cut is None:
+            self._cut = np.zeros(q.shape, np.bool_)
+        cut = self._cut
+        capacity = 2 * sum(self.points[ib][c].size for c in range(3))
+        cells = np.empty(capacity, np.int64)
+        count = 0
+        for c in range(3):
+            if self._forced[c]:
+                count = mark_cut_cells(c, self.points[ib][c].ijk, self.points[ib][c].cell_cut, cut, cells, count)
+        before = cut_cell_totals(cells, count, q, *(ax.cell_width for ax in self.grid.axes))[0]
+        for c in range(3):
+            if self._forced[c]:
+                pts = self.points[ib][c]
+                scatter_mass_source_in_cut(c, pts.ijk, pts.forcing, self.target[ib][c], pts.body_velocity,
+                                           self.grid.axes[c].cell_width, cut, q)
+        qv, vol = cut_cell_totals(cells, count, q, *(ax.cell_width for ax in self.grid.axes))
+        total = self.decomposition.allreduce_sum(np.array([qv - before, vol]))
+        shift = total[0] / total[1] if total[1] > 0.0 else 0.0
+        shift_and_clear_cut_cells(cells, count, shift, q, cut)
+        self.cut_cells = count
+
     def end_substep(self, k: int, state, conv_prev, conv_now) -> None:
         vel = state.velocity
         for ib in range(len(self.bodies)):
@@ -162,7 +199,8 @@ class Kim2001Forcing:
                 n_now = _gather(conv_now, c, pts, self.grid.array_shape)
                 n_prev = _gather(conv_prev, c, pts, self.grid.array_shape)
                 self.forces.add(k, ib, pts, self.forcing[ib][c], self.u_before[ib][c], u_after,
-                                n_now, n_prev, self._dt, self._pose[ib])
+                                n_now, n_prev, self._dt, self._pose[ib],
+                                pts.inside if self._sheet[ib] else None)
         if k == self.forces.n_substeps - 1:
             # the stepper advances state.t and state.step after this call: record the step's end
             self.forces.finish_step(self._t_k, state.step + 1)
@@ -223,7 +261,7 @@ class _BlockMap:
         flat = (ijk[:, 0] * ldims[1] + ijk[:, 1]) * ldims[2] + ijk[:, 2]
         nbr = np.where(pts.coef != 0.0, local_flat(pts.nbr), flat[:, None])
         return type(pts)(pts.comp, flat, ijk, pts.xyz, pts.volume, pts.inside, pts.forcing, pts.const,
-                         nbr, pts.coef, pts.body_velocity)
+                         nbr, pts.coef, pts.body_velocity, pts.cell_cut)
 
     def add_halo_faces(self, forcing, q):
         """q += the mass-source contribution of the forcing points on the lower neighbours' last faces."""
@@ -238,6 +276,8 @@ class _BlockMap:
             if not (self.split[c] and forcing._forced[c]):
                 continue
             for ib in range(len(forcing.bodies)):
+                if forcing._sheet[ib]:
+                    continue
                 pts = forcing.points[ib][c]
                 sel = pts.forcing
                 flat = pts.flat[sel]

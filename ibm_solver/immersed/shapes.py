@@ -24,6 +24,7 @@ KIND_CYLINDER = 0   # params: radius, half_length (inf = infinite along Z)
 KIND_SPHERE = 1     # params: radius
 KIND_BOX = 2        # params: half sizes hx, hy, hz
 KIND_PLATE = 3      # params: half_thickness, z_root, z_tip, table_dz; table rows (trailing edge, leading edge)
+KIND_SHEET = 4      # as KIND_PLATE with half_thickness 0: a zero-thickness plate forced from both sides
 
 _EMPTY_TABLE = np.zeros((2, 1))
 
@@ -131,8 +132,9 @@ class Plate:
     table: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
-        if not (self.thickness > 0 and self.z_tip > self.z_root):
-            raise ValueError("a plate needs thickness > 0 and z_tip > z_root")
+        thick_ok = self.thickness == 0 if self.kind == KIND_SHEET else self.thickness > 0
+        if not (thick_ok and self.z_tip > self.z_root):
+            raise ValueError("a plate needs thickness > 0 (a sheet thickness 0) and z_tip > z_root")
         z = np.linspace(self.z_root, self.z_tip, self.n_table)
         d = np.broadcast_to(np.asarray(self.leading_edge(z), dtype=float), z.shape)
         c = np.broadcast_to(np.asarray(self.chord(z), dtype=float), z.shape)
@@ -144,9 +146,10 @@ class Plate:
 
     @classmethod
     def from_wing(cls, wing, n_table: int = 2049) -> "Plate":
-        """A plate from a wing object with ``chord(z)``, ``leading_edge(z)``, ``span_range``, ``thickness``."""
+        """A plate from a wing object with ``chord(z)``, ``leading_edge(z)``, ``span_range``, ``thickness``
+        (a :class:`Sheet` ignores the thickness)."""
         z_root, z_tip = wing.span_range
-        return cls(float(wing.thickness), float(z_root), float(z_tip), wing.chord, wing.leading_edge,
+        return cls(cls._thickness(wing.thickness), float(z_root), float(z_tip), wing.chord, wing.leading_edge,
                    n_table)
 
     @classmethod
@@ -154,8 +157,12 @@ class Plate:
                     leading_edge: float | None = None) -> "Plate":
         """Constant chord; by default the chord is centred on Y = 0 (leading edge at chord/2)."""
         le = 0.5 * chord if leading_edge is None else leading_edge
-        return cls(thickness, z_root, z_tip, lambda z: np.full_like(z, chord, dtype=float),
+        return cls(cls._thickness(thickness), z_root, z_tip, lambda z: np.full_like(z, chord, dtype=float),
                    lambda z: np.full_like(z, le, dtype=float), n_table=2)
+
+    @staticmethod
+    def _thickness(thickness: float) -> float:
+        return float(thickness)
 
     def level(self, X, Y, Z):
         Zc = np.clip(Z, self.z_root, self.z_tip)
@@ -181,6 +188,20 @@ class Plate:
         return np.array([0.5 * self.thickness, self.z_root, self.z_tip, dz])
 
 
+@dataclass(frozen=True)
+class Sheet(Plate):
+    """A flat plate of zero thickness with any planform: the surface X = 0, z_root <= Z <= z_tip,
+    d(Z) - c(Z) <= Y <= d(Z) (the planform of :class:`Plate`).  It has no inside; the grid points next
+    to it on either side are forced from their own side (:mod:`.sheet_points`).  Its level function
+    max(|X|, distance outside the planform) is zero on the sheet and positive elsewhere."""
+
+    kind: int = field(default=KIND_SHEET, init=False)
+
+    @staticmethod
+    def _thickness(thickness: float) -> float:
+        return 0.0
+
+
 @numba.njit(cache=True, error_model="numpy")
 def level_at(kind, params, table, X, Y, Z):
     """The level function of one body-frame point (same definitions as the shapes' ``level``)."""
@@ -191,7 +212,7 @@ def level_at(kind, params, table, X, Y, Z):
         return math.sqrt(X * X + Y * Y + Z * Z) - params[0]
     if kind == KIND_BOX:
         return max(abs(X) - params[0], abs(Y) - params[1], abs(Z) - params[2])
-    # plate
+    # plate or sheet (half thickness 0)
     h, z0, z1, dz = params[0], params[1], params[2], params[3]
     out = max(abs(X) - h, z0 - Z, Z - z1)
     zc = min(max(Z, z0), z1)

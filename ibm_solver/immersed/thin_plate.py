@@ -20,8 +20,8 @@ from .shapes import Box, Plate
 
 def _slabs(shape):
     """(thickness, body axis) of every thin dimension of the shape."""
-    if isinstance(shape, Plate):
-        return [(shape.thickness, 0)]
+    if isinstance(shape, Plate):   # a Sheet (thickness 0) is forced from both sides: nothing to check
+        return [] if shape.thickness == 0 else [(shape.thickness, 0)]
     if isinstance(shape, Box):
         return [(2.0 * h, b) for b, h in enumerate(shape.half_size)]
     return []
