@@ -193,6 +193,33 @@ def test_small_run_is_finite_and_divergence_free(small_run):
     assert np.allclose(strip_fy, forces["Fy"], rtol=1e-6, atol=1e-8)
 
 
+def test_plate_frame_columns_rotate_the_force_and_split_the_power(small_run):
+    """F_n, F_c, F_s are Q^T F with Q = Rz(-beta) Ry(phi) Rz(eta) (rotations written out here); C_T is the
+    chordwise force towards the trailing edge; P_sweep + P_pitch is the power -omega . T."""
+    case, out, summary, forces = small_run
+    beta = flapping_setup(case).kinematics_cfd.dimensional.beta
+
+    def rz(a):
+        return np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+
+    def ry(a):
+        return np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+
+    for i in range(0, forces["t"].size, 7):
+        Q = rz(-beta) @ ry(forces["phi"][i]) @ rz(forces["eta"][i])
+        fw = Q.T @ np.array([forces["Fx"][i], forces["Fy"][i], forces["Fz"][i]])
+        np.testing.assert_allclose([forces["F_n"][i], forces["F_c"][i], forces["F_s"][i]], fw, rtol=1e-10, atol=1e-12)
+    area = flapping_setup(case).reference_area
+    np.testing.assert_allclose(forces["C_T"], -2 * forces["F_c"] / area, rtol=1e-12)
+    np.testing.assert_allclose(forces["C_P_sweep"] + forces["C_P_pitch"], 2 * (forces["P_sweep"] + forces["P_pitch"]) / area,
+                               rtol=1e-12)
+    # the split is of -omega . T with omega at the step end, P the step average: equal to a few percent
+    late = forces["t"] > 0.5 * forces["t"][-1]
+    p = forces["P"][late]
+    split = forces["P_sweep"][late] + forces["P_pitch"][late]
+    assert np.abs(split - p).max() < 0.05 * np.abs(p).max()
+
+
 def test_small_run_lifts_and_is_loosely_near_the_model(small_run):
     case, out, summary, forces = small_run
     s = flapping_setup(case)

@@ -43,6 +43,8 @@ def synthetic_run(directory: Path, periods: float, curves, scale: float = 1.0, s
     cols = {"t": t, "dt": dt, "step": np.arange(1, n + 1)}
     for key in ("C_L", "C_D", "C_FY", "C_P"):
         cols[key] = scale * getattr(curves, key)[idx]
+    for key, v in curves.plate_frame.items():
+        cols[key] = scale * v[idx]
     for i in range(strips):
         for q in ("Fx", "Fy", "Fz", "P", "L", "D"):
             cols[strip_column(i, q)] = np.zeros(n)
@@ -83,7 +85,15 @@ def test_cfd_equal_to_the_model_gives_zero_differences(tmp_path, steady):
     assert dw["cfd_over_model_mean"] == pytest.approx(1.0, abs=0.05)
     assert numbers["missing"] == ["sectional coefficients: the run has no strips",
                                   "vortex snapshots: the run wrote none ([output] fields_at)"]
+    # plate-frame windows: the CFD is the model, so every window's means and chordwise share agree
+    rows = numbers["plate_frame"]["5"]
+    assert [r["window"] for r in rows] == ["first half-stroke", "mid-stroke 1", "second half-stroke", "mid-stroke 2"]
+    for r in rows:
+        for k, v in r["cfd"].items():
+            assert v == pytest.approx(r["model"][k], rel=1e-9, abs=1e-12), (r["window"], k)
+    assert rows[1]["model"]["C_N"] > 0.5 and abs(rows[1]["model_chordwise_share"]) < 0.05
     text = (run / "compare.md").read_text()
+    assert "Plate-frame force and power split, period 5" in text
     for fig in ("fig_period1.png", "fig_period5.png", "fig_sectional.png", "fig_downwash.png"):
         assert (run / fig).stat().st_size > 1000 and fig in text
 

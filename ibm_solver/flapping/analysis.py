@@ -124,6 +124,7 @@ class ModelCurves:
     w_over_U: np.ndarray | None
     sectional: dict
     pair: dict
+    plate_frame: dict = field(default_factory=dict)   # C_N, C_T, C_P_sweep, C_P_pitch (n_t,)
 
 
 def model_curves(case, downwash: str, k: float = 0.0, coefficients: str | None = None, label: str = "") -> ModelCurves:
@@ -142,9 +143,12 @@ def model_curves(case, downwash: str, k: float = 0.0, coefficients: str | None =
     means = {"C_L": d["single_wing"]["C_L"], "C_D": d["single_wing"]["C_D"], "C_FY": d["single_wing"]["C_FY"],
              "C_P": d["single_wing"]["C_P_aero"]}
     pair = {"F_Y_pair_mN": d["pair"]["F_Y_mN"], "P_aero_pair_mW": d["pair"]["P_aero_mW"], "eta_aero": d["eta_aero"]}
+    f, tq, om = result.force(), result.torque(), model.omega
+    plate = {"C_N": f[:, 0] / fu, "C_T": -f[:, 1] / fu,
+             "C_P_sweep": (tq[:, 0] * om[:, 0] + tq[:, 1] * om[:, 1]) / pu, "C_P_pitch": tq[:, 2] * om[:, 2] / pu}
     return ModelCurves(label, s, result.lift() / fu, result.drag() / fu, result.power() / pu,
                        result.vertical_force() / fu, means, model.z / model.wing.tip_radius, w,
-                       sectional_means(result), pair)
+                       sectional_means(result), pair, plate)
 
 
 def standard_models(case) -> dict[str, ModelCurves]:
@@ -218,6 +222,36 @@ def mean_differences(cfd: dict, model: ModelCurves) -> dict:
         c = cfd[key]
         out[name] = 100.0 * (model.means[key] - c) / abs(c) if c != 0 else float("nan")
     return out
+
+
+PLATE_FRAME_KEYS = ("C_N", "C_T", "C_L", "C_D", "C_P", "C_P_sweep", "C_P_pitch")
+PHASE_WINDOWS = (("first half-stroke", 0.0, 0.5), ("mid-stroke 1", 0.15, 0.35),
+                 ("second half-stroke", 0.5, 1.0), ("mid-stroke 2", 0.65, 0.85))
+
+
+def plate_frame_windows(run: RunData, index: int, model: ModelCurves) -> list[dict] | None:
+    """Time means of the plate-frame force (C_N normal, C_T chordwise towards the trailing edge), the
+    lift, drag and power with its sweep and pitch parts over the half-strokes and mid-stroke windows
+    (t/T within period ``index``) of the CFD, beside the model's over the same phases (None: the run's
+    forces.h5 has no plate-frame columns)."""
+    f = run.forces
+    if "C_N" not in f:
+        return None
+    sel = run.window(index)
+    s = run.phase(index)
+    dt = f["dt"][sel]
+    rows = []
+    for name, lo, hi in PHASE_WINDOWS:
+        m = (s >= lo) & (s < hi)
+        mm = (model.s >= lo) & (model.s < hi)
+        if not m.any():
+            continue
+        cfd = {k: float(np.dot(dt[m], f[k][sel][m]) / dt[m].sum()) for k in PLATE_FRAME_KEYS}
+        mod = {k: float(np.mean((model.plate_frame[k] if k in model.plate_frame else getattr(model, k))[mm]))
+               for k in PLATE_FRAME_KEYS}
+        rows.append({"window": name, "t_over_T": [lo, hi], "cfd": cfd, "model": mod,
+                     "cfd_chordwise_share": cfd["C_T"] / cfd["C_N"], "model_chordwise_share": mod["C_T"] / mod["C_N"]})
+    return rows
 
 
 def table_4_1_differences(values: dict) -> dict:

@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 from ..io.atomic import write_json_atomic, write_text_atomic  # noqa: E402
 from .analysis import (PERIODS_IN_SPEC, SPEC_MEAN_DIFFERENCES, TABLE_4_1, cfd_downwash_profile,  # noqa: E402
                        cfd_period_values, cfd_sectional, load_run, mean_differences, standard_models,
-                       table_4_1_differences)
+                       plate_frame_windows, table_4_1_differences)
 from .vortex_figure import Q_LEVELS, STATION, write_vortex_figure  # noqa: E402
 
 logger = logging.getLogger(__name__)
@@ -191,6 +191,7 @@ def write_report(run_dir, out_dir=None, case_path=None) -> dict:
             half = {"first_half": {k: first[k] for k in first}, "second_half": {k: second[k] for k in second},
                     "model_w0_first_half": _model_half(m0, 0), "model_w0_second_half": _model_half(m0, 1)}
             numbers["period1"]["halves"] = half
+            lines += _plate_frame_table(run, 1, m0, numbers.setdefault("plate_frame", {}), missing)
             lines += ["| period 1 | CFD C_L | model w=0 C_L | CFD C_D | model w=0 C_D |", "|---|---|---|---|---|",
                       f"| 0 <= t/T < 0.5 | {_fmt(first['C_L'])} | {_fmt(half['model_w0_first_half']['C_L'])} | "
                       f"{_fmt(first['C_D'])} | {_fmt(half['model_w0_first_half']['C_D'])} |",
@@ -228,6 +229,7 @@ def write_report(run_dir, out_dir=None, case_path=None) -> dict:
                   f"{_fmt(models['steady'].pair['eta_aero'], 3)} ({model_pair_diff['eta_aero']:+.1f}%) |",
                   f"| paper, Table 4.1 | {TABLE_4_1['F_Y_pair_mN']} | {TABLE_4_1['P_aero_pair_mW']} | {TABLE_4_1['eta_aero']} |",
                   ""]
+        lines += _plate_frame_table(run, target, models["steady"], numbers.setdefault("plate_frame", {}), missing)
         # sectional
         sec = cfd_sectional(run, target)
         _sectional_figure(out / "fig_sectional.png", sec, [(models["steady"], "b--"), (models["w0"], "r:")], target)
@@ -270,6 +272,25 @@ def write_report(run_dir, out_dir=None, case_path=None) -> dict:
     write_json_atomic(out / "compare.json", numbers)
     logger.info("report written to %s", out / REPORT_NAME)
     return numbers
+
+
+def _plate_frame_table(run, index, model, store, missing) -> list[str]:
+    """Markdown table of :func:`plate_frame_windows` for period ``index`` (and its numbers into ``store``)."""
+    rows = plate_frame_windows(run, index, model)
+    if rows is None:
+        missing.append(f"plate-frame force and power split, period {index}: forces.h5 has no C_N / C_T columns")
+        return []
+    store[str(index)] = rows
+    out = [f"Plate-frame force and power split, period {index} (CFD / {model.label}; C_T is the chordwise force "
+           "towards the trailing edge, C_N the plate-normal force, C_P = C_P_sweep + C_P_pitch):", "",
+           "| window | C_N | C_T | C_T / C_N | C_L | C_D | C_P | C_P_sweep | C_P_pitch |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        c, m = r["cfd"], r["model"]
+        cells = [f"{_fmt(c[k])} / {_fmt(m[k])}" for k in ("C_N", "C_T")]
+        cells.append(f"{100 * r['cfd_chordwise_share']:+.1f}% / {100 * r['model_chordwise_share']:+.1f}%")
+        cells += [f"{_fmt(c[k])} / {_fmt(m[k])}" for k in ("C_L", "C_D", "C_P", "C_P_sweep", "C_P_pitch")]
+        out.append(f"| {r['window']} (t/T {r['t_over_T'][0]:g}-{r['t_over_T'][1]:g}) | " + " | ".join(cells) + " |")
+    return out + [""]
 
 
 def _half_means(run, index):

@@ -1,0 +1,163 @@
+"""The coarse beetle's first half-stroke (t/T 0 to 0.5) for one plate model, plate thickness and CFL: the
+chordwise share of the wing force at mid-stroke and the half-stroke means, beside the model with w = 0.
+
+    python beetle_half_stroke.py --model sheet --cfl 1.0             # runs it (about 4 min on 2 cores)
+    python beetle_half_stroke.py --model slab --thickness 0.12
+    python beetle_half_stroke.py --analyse RUNDIR --label NAME       # an existing run directory
+
+The run goes through ``ibm-solver run`` on cases/beetle_case1_coarse.toml with [time] end_time = T/2,
+cfl (and dt_max = 0.04 cfl), [wing] thickness and the wing's plate_model changed, into
+runs/beetle_half_stroke/<label>.  The chordwise share is computed twice: from forces.h5's C_T / C_N and,
+independently, from its inertial force (Fx, Fy, Fz) and angles (phi, eta) with Q = Rz(-beta) Ry(phi) Rz(eta).
+Writes results/beetle_half_stroke/<label>.json and .csv (the per-step plate-frame records), and
+summary.md over every label there.  Criterion (the thin-plate issue): the mid-stroke share (t/T 0.15-0.35)
+at most 3% for the sheet; exit 1 beyond it."""
+import argparse
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(ROOT))
+from ibm_solver.flapping.analysis import load_run, model_curves, plate_frame_windows  # noqa: E402
+
+OUT = HERE / "results" / "beetle_half_stroke"
+SHARE_LIMIT = 0.03
+MID = (0.15, 0.35)
+
+
+def case_text(model: str, thickness: float, cfl: float) -> str:
+    """The coarse case file with the half-stroke changes (TOML text)."""
+    text = (ROOT / "cases" / "beetle_case1_coarse.toml").read_text()
+    raw = tomllib.loads(text)
+    period = raw["time"]["period"]
+    lines = []
+    for line in text.splitlines():
+        key = line.split("=")[0].strip()
+        if key == "end_time":
+            line = f"end_time = {period / 2}"
+        elif key == "cfl":
+            line = f"cfl = {cfl}"
+        elif key == "dt_max":
+            line = f"dt_max = {0.04 * cfl}"
+        elif key == "fields_at":
+            line = "fields_at = []"
+        elif key == "thickness" and line.startswith("thickness"):
+            line = f"thickness = {thickness}"
+        elif key == "plate_model":
+            line = f'plate_model = "{model}"'
+        lines.append(line)
+    return "\n".join(lines) + "\n"
+
+
+def _rz(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _ry(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def independent_share(path: Path, beta: float, period: float, lo: float, hi: float) -> float:
+    """Chordwise share towards the trailing edge over t/T in [lo, hi), from Fx Fy Fz phi eta only."""
+    with h5py.File(path, "r") as f:
+        t, dt = f["t"][...], f["dt"][...]
+        force = np.stack([f["Fx"][...], f["Fy"][...], f["Fz"][...]], axis=1)
+        phi, eta = f["phi"][...], f["eta"][...]
+    s = (t - 0.5 * dt) / period
+    m = (s >= lo) & (s < hi)
+    wing = np.array([(_rz(-beta) @ _ry(p) @ _rz(e)).T @ F for F, p, e in zip(force[m], phi[m], eta[m])])
+    w = dt[m] / dt[m].sum()
+    return float(-(w @ wing[:, 1]) / (w @ wing[:, 0]))
+
+
+def analyse(run_dir: Path, label: str, info: dict) -> dict:
+    run = load_run(run_dir)
+    model = model_curves(run.case, "none", label="model, w = 0")
+    rows = plate_frame_windows(run, 1, model)
+    beta = run.setup.kinematics_cfd.dimensional.beta
+    out = {"label": label, **info, "cells": run.summary.get("cells"), "steps": run.summary.get("steps"),
+           "wall_s": run.summary.get("wall_s"), "t_over_T_reached": float(run.forces["t"][-1] / run.period),
+           "mid_share_independent": independent_share(run_dir / "forces.h5", beta, run.period, *MID), "windows": rows}
+    OUT.mkdir(parents=True, exist_ok=True)
+    (OUT / f"{label}.json").write_text(json.dumps(out, indent=1) + "\n")
+    keys = ("t", "dt", "C_N", "C_T", "C_L", "C_D", "C_P", "C_P_sweep", "C_P_pitch")
+    with open(OUT / f"{label}.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(keys)
+        for i in range(run.forces["t"].size):
+            w.writerow([f"{run.forces[k][i]:.6g}" for k in keys])
+    return out
+
+
+def summary_md() -> str:
+    lines = ["# Coarse beetle, first half-stroke: plate models, thickness and time step", "",
+             "Grid: cases/beetle_case1_coarse.toml (delta = 0.06, 1,736,152 cells), t/T 0-0.5; one wing; CFD / model w = 0.",
+             "C_T: chordwise force towards the trailing edge; share = C_T / C_N (the independent column rotates "
+             "forces.h5's Fx, Fy, Fz with Q = Rz(-beta) Ry(phi) Rz(eta)).", "",
+             "| run | model | t | CFL | mid-stroke C_N | mid share | mid share (indep.) | mid C_P | half C_L | half C_D | half C_P | half C_P_pitch | steps | wall [s] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    model_row = None
+    for path in sorted(OUT.glob("*.json")):
+        d = json.loads(path.read_text())
+        win = {r["window"]: r for r in d["windows"]}
+        mid, half = win["mid-stroke 1"], win["first half-stroke"]
+        c, h = mid["cfd"], half["cfd"]
+        lines.append(f"| {d['label']} | {d['plate_model']} | {d['thickness'] if d['plate_model'] == 'slab' else 0} | "
+                     f"{d['cfl']} | {c['C_N']:.4f} | {100 * mid['cfd_chordwise_share']:+.2f}% | "
+                     f"{100 * d['mid_share_independent']:+.2f}% | {c['C_P']:.4f} | {h['C_L']:.4f} | {h['C_D']:.4f} | "
+                     f"{h['C_P']:.4f} | {h['C_P_pitch']:+.4f} | {d['steps']} | {d['wall_s']} |")
+        model_row = (mid["model"], half["model"], mid["model_chordwise_share"])
+    if model_row:
+        mm, hm, share = model_row
+        lines.append(f"| model, w = 0 | | | | {mm['C_N']:.4f} | {100 * share:+.2f}% | | {mm['C_P']:.4f} | {hm['C_L']:.4f} | "
+                     f"{hm['C_D']:.4f} | {hm['C_P']:.4f} | {hm['C_P_pitch']:+.4f} | | |")
+    lines += ["", "Commands, machine and wall times: each run's .json (`command`, `load_average`)."]
+    return "\n".join(lines) + "\n"
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--model", choices=("sheet", "slab"), default="sheet")
+    p.add_argument("--thickness", type=float, default=0.06)
+    p.add_argument("--cfl", type=float, default=1.0)
+    p.add_argument("--label", default=None)
+    p.add_argument("--analyse", type=Path, default=None, help="analyse an existing run directory instead")
+    a = p.parse_args()
+    label = a.label or f"{a.model}_t{a.thickness:g}_cfl{a.cfl:g}"
+    info = {"plate_model": a.model, "thickness": a.thickness, "cfl": a.cfl,
+            "command": "python validation/beetle_half_stroke.py " + " ".join(sys.argv[1:]),
+            "machine": f"{os.cpu_count()} cores", "load_average": round(os.getloadavg()[0], 2)}
+    if a.analyse is None:
+        run_dir = ROOT / "runs" / "beetle_half_stroke" / label
+        run_dir.mkdir(parents=True, exist_ok=True)
+        case = run_dir.parent / f"{label}.toml"
+        case.write_text(case_text(a.model, a.thickness, a.cfl))
+        t0 = time.time()
+        subprocess.run(["ibm-solver", "-q", "run", str(case), "--out", str(run_dir)], check=True)
+        info["wall_s_command"] = round(time.time() - t0, 1)
+    else:
+        run_dir = a.analyse
+    out = analyse(run_dir, label, info)
+    (OUT / "summary.md").write_text(summary_md())
+    mid = next(r for r in out["windows"] if r["window"] == "mid-stroke 1")
+    print(json.dumps({k: out[k] for k in ("label", "mid_share_independent", "steps", "wall_s")}),
+          f"mid share {mid['cfd_chordwise_share']:+.4f}")
+    ok = a.model != "sheet" or abs(out["mid_share_independent"]) <= SHARE_LIMIT
+    sys.exit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()
