@@ -20,7 +20,7 @@ from ibm_solver.casefile.loader import case_from_dict, load_case
 from ibm_solver.errors import CaseError, RunInterrupted
 from ibm_solver.flapping import check_envelope, flapping_setup, is_flapping_case
 from ibm_solver.flapping.coefficients import lift_drag, vertical_force_eq28
-from ibm_solver.flapping.recorder import period_means
+from ibm_solver.flapping.recorder import compact_forces, period_means
 from ibm_solver.flapping.run import FlappingRun
 from ibm_solver.quasisteady.analysis import build_model, evaluate_case
 from ibm_solver.casefile.model import load_model_sections
@@ -167,6 +167,33 @@ def test_period_means_are_exact_for_step_records():
     assert [p["index"] for p in out] == [1, 2]
     assert out[0]["C_L"] == pytest.approx(exact[0], rel=1e-12)
     assert out[1]["C_L"] == pytest.approx(exact[1], rel=1e-12)
+
+
+def test_compact_forces_keeps_period_means_and_instant_columns(tmp_path):
+    """Merged blocks never span a period end, so the period means of the compact records equal those of
+    the step records (to float32 round-off); t, phi are the blocks' last values."""
+    rng = np.random.default_rng(5)
+    period = 3.0
+    dt = rng.uniform(0.005, 0.03, 1200)
+    t = np.cumsum(dt)
+    n = int(np.searchsorted(t, 3.2 * period))
+    t, dt = t[:n], dt[:n]
+    cols = {"t": t, "dt": dt, "step": np.arange(1, n + 1), "C_L": rng.normal(size=n), "C_P": rng.normal(size=n),
+            "phi": np.sin(t)}
+    with h5py.File(tmp_path / "forces.h5", "w") as f:
+        for k, v in cols.items():
+            f[k] = v
+    rows = compact_forces(tmp_path / "forces.h5", tmp_path / "compact.h5", period, max_rows=100)
+    with h5py.File(tmp_path / "compact.h5", "r") as f:
+        c = {k: f[k][...].astype(float) for k in f}
+    assert 95 <= rows <= 110 and c["t"].size == rows
+    full = period_means(t, dt, {"C_L": cols["C_L"], "C_P": cols["C_P"]}, period)
+    comp = period_means(c["t"], c["dt"], {"C_L": c["C_L"], "C_P": c["C_P"]}, period)
+    assert [p["index"] for p in comp] == [1, 2, 3]
+    for a, b in zip(full, comp):
+        assert b["C_L"] == pytest.approx(a["C_L"], abs=2e-6) and b["C_P"] == pytest.approx(a["C_P"], abs=2e-6)
+    last = np.abs(t[None, :] - c["t"][:, None]).argmin(axis=1)   # c["t"] is float32
+    np.testing.assert_allclose(c["phi"], np.sin(t[last]), rtol=1e-6)
 
 
 # ------------------------------------------------------------------------------------------ the run

@@ -5,8 +5,10 @@ the quasi-steady model, and keep the small results under `validation/results/bee
     python validation/beetle_case1.py --grid coarse --report-only   # report on an existing run directory
 
 Run directory (large: checkpoint, snapshots): `runs/beetle_case1_<grid>/` (not committed).  Results kept:
-summary.json, compare.md, compare.json, fig_*.png, forces_summary.csv (period means) and run_info.json
-(command, machine, wall time, how far the run got and how to resume).  Exit status 0 when the report was
+summary.json, compare.md, compare.json, fig_*.png, forces_summary.csv (period means), run_info.json
+(command, machine, wall time, how far the run got and how to resume), and what `ibm-solver compare` needs
+to regenerate the report there: forces.h5 (the per-step records merged into at most about 2000 blocks,
+float32; `flapping.recorder.compact_forces`), downwash.h5 and case.toml.  Exit status 0 when the report was
 written, 1 when the run did not complete five periods (the report is still written), 2 on a case error.
 """
 from __future__ import annotations
@@ -56,6 +58,11 @@ def window_means(run_dir: Path, windows, period: float) -> list[dict]:
             continue
         out.append({k: float(np.dot(dt[m], v[m]) / dt[m].sum()) for k, v in cols.items()})
     return out
+
+
+def _period(case: Path) -> float:
+    import tomllib
+    return float(tomllib.loads(case.read_text())["time"]["period"])
 
 
 def grid_check(run_dir: Path, other: Path, results: Path, period: float) -> None:
@@ -114,6 +121,13 @@ def main() -> int:
     summary = json.loads((run_dir / "summary.json").read_text()) if (run_dir / "summary.json").exists() else {}
     if summary:
         shutil.copy(run_dir / "summary.json", results / "summary.json")
+    # compact per-step records, the downwash planes and the case, so that `ibm-solver compare
+    # validation/results/beetle_case1_<grid>` regenerates the report from the repository alone
+    from ibm_solver.flapping.recorder import compact_forces
+    compact_forces(run_dir / "forces.h5", results / "forces.h5", float(summary.get("period") or _period(case)))
+    for name in ("downwash.h5", "case.toml"):
+        if (run_dir / name).exists():
+            shutil.copy(run_dir / name, results / name)
     numbers = json.loads((results / "compare.json").read_text())
     with open(results / "forces_summary.csv", "w", newline="") as f:
         keys = ["index", "C_L", "C_D", "C_FY", "C_P_aero", "F_Y_pair_mN", "P_aero_pair_mW", "eta_aero"]

@@ -180,3 +180,54 @@ def period_means(t, dt, values: dict, period: float) -> list[dict]:
             entry[k] = float(np.dot(overlap, v) / covered)
         out.append(entry)
     return out
+
+
+INSTANT_COLUMNS = ("t", "step", "phi", "eta", "dphi")   # values at the record's end time, not step means
+
+
+def compact_forces(src, dst, period: float, max_rows: int = 2000) -> int:
+    """Write ``dst``: ``src`` (a forces.h5) with consecutive step records merged into blocks of equal
+    count, so that it has at most about ``max_rows`` rows, stored as float32 (``step`` as int64).
+
+    A block covers the union of its records: ``dt`` is their sum, every step-mean column the dt-weighted
+    mean, and t, step, phi, eta, dphi those of its last record.  No block spans a period boundary (a record
+    that does stands alone), so :func:`period_means` of the blocks equals that of the records to float32
+    round-off.  Returns the number of rows written (atomically)."""
+    from ..io.atomic import atomic_output
+
+    with h5py.File(src, "r", locking=False) as f:
+        cols = {k: f[k][...] for k in f if isinstance(f[k], h5py.Dataset)}
+        attrs = {k: f[k].attrs.get("description", "") for k in cols}
+    n = min(v.shape[0] for v in cols.values())
+    cols = {k: v[:n] for k, v in cols.items()}
+    t, dt = cols["t"], cols["dt"]
+    k = max(1, int(math.ceil(n / max_rows)))
+    period_index = np.floor((t - dt) / period + 1e-9).astype(np.int64)
+    straddles = np.floor(t / period - 1e-9).astype(np.int64) != period_index
+    ends = []
+    start = 0
+    for i in range(n):
+        last_of_block = (i - start + 1 == k or i == n - 1 or straddles[i] or
+                         (i + 1 < n and (straddles[i + 1] or period_index[i + 1] != period_index[start])))
+        if last_of_block:
+            ends.append(i)
+            start = i + 1
+    ends = np.asarray(ends)
+    starts = np.r_[0, ends[:-1] + 1]
+    out = {}
+    for key, v in cols.items():
+        if key in INSTANT_COLUMNS:
+            out[key] = v[ends]
+        elif key == "dt":
+            out[key] = np.add.reduceat(dt, starts)
+        else:
+            out[key] = np.add.reduceat(v * dt, starts) / np.add.reduceat(dt, starts)
+    with atomic_output(dst) as tmp:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["compacted_from_rows"] = n
+            f.attrs["block_rows"] = k
+            for key, v in out.items():
+                f.create_dataset(key, data=v.astype(np.int64 if key == "step" else np.float32))
+                if attrs.get(key):
+                    f[key].attrs["description"] = attrs[key]
+    return int(ends.size)

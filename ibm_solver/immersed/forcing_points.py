@@ -43,6 +43,7 @@ import numba
 import numpy as np
 
 from ..errors import CaseError
+from .pointwise import axis_step, body_coords, rigid_velocity
 from .shapes import KIND_SHEET, level_at
 from .sheet_points import classify_sheet
 
@@ -164,23 +165,8 @@ def _level_on_box(kind, params, table, R, x0, px, py, pz, first, last, lev):
 
 @numba.njit(cache=True, error_model="numpy")
 def _level_inertial(kind, params, table, R, x0, x, y, z):
-    x = x - x0[0]
-    y = y - x0[1]
-    z = z - x0[2]
-    X = R[0, 0] * x + R[1, 0] * y + R[2, 0] * z
-    Y = R[0, 1] * x + R[1, 1] * y + R[2, 1] * z
-    Z = R[0, 2] * x + R[1, 2] * y + R[2, 2] * z
+    X, Y, Z = body_coords(R, x0, x, y, z)
     return level_at(kind, params, table, X, Y, Z)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _rigid(comp, v0, om, x0, x, y, z):
-    rx, ry, rz = x - x0[0], y - x0[1], z - x0[2]
-    if comp == 0:
-        return v0[0] + om[1] * rz - om[2] * ry
-    if comp == 1:
-        return v0[1] + om[2] * rx - om[0] * rz
-    return v0[2] + om[0] * ry - om[1] * rx
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -262,7 +248,7 @@ def _classify(kind, params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz,
                 xyz[p, 0], xyz[p, 1], xyz[p, 2] = xf, yf, zf
                 vol[p] = wx[i] * wy[j] * wz[k]
                 inside[p] = phi_f <= 0.0
-                vb = _rigid(comp, v0, om, x0, xf, yf, zf)
+                vb = rigid_velocity(comp, v0, om, x0, xf, yf, zf)
                 vbody[p] = vb
                 num = 0.0
                 wsum = 0.0
@@ -271,13 +257,7 @@ def _classify(kind, params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz,
                     if not active[axis]:
                         continue
                     for sgn in (-1, 1):
-                        da, db, dc = 0, 0, 0
-                        if axis == 0:
-                            da = sgn
-                        elif axis == 1:
-                            db = sgn
-                        else:
-                            dc = sgn
+                        da, db, dc = axis_step(axis, sgn)
                         phi_n = lev[a + da, b + db, c + dc]
                         if phi_n <= thr[a + da, b + db, c + dc]:
                             continue  # the neighbour is a body point too
@@ -300,7 +280,7 @@ def _classify(kind, params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz,
                                 s = 0.0  # grazing line: take the body velocity at f
                         if s > max_fraction:
                             s = max_fraction
-                        vs = _rigid(comp, v0, om, x0, xf + s * (xn - xf), yf + s * (yn - yf),
+                        vs = rigid_velocity(comp, v0, om, x0, xf + s * (xn - xf), yf + s * (yn - yf),
                                     zf + s * (zn - zf))
                         num += vs
                         wsum += 1.0 - s

@@ -213,8 +213,17 @@ def level_at(kind, params, table, X, Y, Z):
     if kind == KIND_BOX:
         return max(abs(X) - params[0], abs(Y) - params[1], abs(Z) - params[2])
     # plate or sheet (half thickness 0)
-    h, z0, z1, dz = params[0], params[1], params[2], params[3]
+    h, z0, z1 = params[0], params[1], params[2]
     out = max(abs(X) - h, z0 - Z, Z - z1)
+    te, le = planform_edges(params, table, Z)
+    return max(out, te - Y, Y - le)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def planform_edges(params, table, Z):
+    """(trailing edge, leading edge) body-frame Y of a plate's planform at span station Z (clipped to
+    [z_root, z_tip]), interpolated linearly in its table."""
+    z0, z1, dz = params[1], params[2], params[3]
     zc = min(max(Z, z0), z1)
     m = table.shape[1]
     s = (zc - z0) / dz
@@ -222,6 +231,4 @@ def level_at(kind, params, table, X, Y, Z):
     if i >= m - 1:
         i = m - 2
     w = s - i
-    te = (1.0 - w) * table[0, i] + w * table[0, i + 1]
-    le = (1.0 - w) * table[1, i] + w * table[1, i + 1]
-    return max(out, te - Y, Y - le)
+    return (1.0 - w) * table[0, i] + w * table[0, i + 1], (1.0 - w) * table[1, i] + w * table[1, i + 1]

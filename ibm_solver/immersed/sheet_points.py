@@ -35,43 +35,18 @@ import math
 import numba
 import numpy as np
 
+from .pointwise import axis_step, body_coords, rigid_velocity
+from .shapes import planform_edges
+
 ON_SHEET = 1e-12  # |X_f| below this fraction of the local spacing: the point lies on the sheet
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _body_coords(R, x0, x, y, z):
-    x = x - x0[0]
-    y = y - x0[1]
-    z = z - x0[2]
-    return (R[0, 0] * x + R[1, 0] * y + R[2, 0] * z,
-            R[0, 1] * x + R[1, 1] * y + R[2, 1] * z,
-            R[0, 2] * x + R[1, 2] * y + R[2, 2] * z)
-
-
-@numba.njit(cache=True, error_model="numpy")
 def _in_planform(params, table, Y, Z):
-    z0, z1, dz = params[1], params[2], params[3]
-    if Z < z0 or Z > z1:
+    if Z < params[1] or Z > params[2]:
         return False
-    m = table.shape[1]
-    s = (Z - z0) / dz
-    i = int(s)
-    if i >= m - 1:
-        i = m - 2
-    w = s - i
-    te = (1.0 - w) * table[0, i] + w * table[0, i + 1]
-    le = (1.0 - w) * table[1, i] + w * table[1, i + 1]
+    te, le = planform_edges(params, table, Z)
     return te <= Y <= le
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _rigid(comp, v0, om, x0, x, y, z):
-    rx, ry, rz = x - x0[0], y - x0[1], z - x0[2]
-    if comp == 0:
-        return v0[0] + om[1] * rz - om[2] * ry
-    if comp == 1:
-        return v0[1] + om[2] * rx - om[0] * rz
-    return v0[2] + om[0] * ry - om[1] * rx
 
 
 @numba.njit(cache=True, error_model="numpy", parallel=True)
@@ -96,34 +71,28 @@ def _point(params, table, R, x0, v0, om, comp, px, py, pz, i, j, k, a, b, c, X, 
     Xf = X[a, b, c]
     xf, yf, zf = px[i], py[j], pz[k]
     if abs(Xf) <= ON_SHEET * hloc:
-        _, Yf, Zf = _body_coords(R, x0, xf, yf, zf)
+        _, Yf, Zf = body_coords(R, x0, xf, yf, zf)
         return -1 if _in_planform(params, table, Yf, Zf) else 0
     m = 0
     for axis in range(3):
         if not active[axis]:
             continue
         for sgn in (-1, 1):
-            da, db, dc = 0, 0, 0
-            if axis == 0:
-                da = sgn
-            elif axis == 1:
-                db = sgn
-            else:
-                dc = sgn
+            da, db, dc = axis_step(axis, sgn)
             Xn = X[a + da, b + db, c + dc]
             if Xf * Xn > 0.0:
                 continue
             xn, yn, zn = px[i + da], py[j + db], pz[k + dc]
             tau = Xf / (Xf - Xn)
             xc, yc, zc = xf + tau * (xn - xf), yf + tau * (yn - yf), zf + tau * (zn - zf)
-            _, Yc, Zc = _body_coords(R, x0, xc, yc, zc)
+            _, Yc, Zc = body_coords(R, x0, xc, yc, zc)
             if not _in_planform(params, table, Yc, Zc):
                 continue
             xo, yo, zo = px[i - da], py[j - db], pz[k - dc]
             dist_c = tau * math.sqrt((xn - xf) ** 2 + (yn - yf) ** 2 + (zn - zf) ** 2)
             dist_o = math.sqrt((xf - xo) ** 2 + (yf - yo) ** 2 + (zf - zo) ** 2)
             svals[m] = -dist_c / dist_o
-            vvals[m] = _rigid(comp, v0, om, x0, xc, yc, zc)
+            vvals[m] = rigid_velocity(comp, v0, om, x0, xc, yc, zc)
             nbr_ijk[m, 0], nbr_ijk[m, 1], nbr_ijk[m, 2] = i - da, j - db, k - dc
             m += 1
     return m
@@ -186,7 +155,7 @@ def _classify(params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz, first,
                 ijk[p, 0], ijk[p, 1], ijk[p, 2] = i, j, k
                 xyz[p, 0], xyz[p, 1], xyz[p, 2] = xf, yf, zf
                 vol[p] = wx[i] * wy[j] * wz[k]
-                vb = _rigid(comp, v0, om, x0, xf, yf, zf)
+                vb = rigid_velocity(comp, v0, om, x0, xf, yf, zf)
                 vbody[p] = vb
                 if kind[a, b, c] == 2:
                     inside[p] = True
