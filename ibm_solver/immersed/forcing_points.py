@@ -43,7 +43,7 @@ import numba
 import numpy as np
 
 from ..errors import CaseError
-from .pointwise import axis_step, body_coords, rigid_velocity
+from .pointwise import allocate_points, axis_step, body_coords, rigid_velocity
 from .shapes import KIND_SHEET, level_at
 from .sheet_points import classify_sheet
 
@@ -221,16 +221,7 @@ def _classify(kind, params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz,
             for c in range(1, nk - 1):
                 if lev[a, b, c] <= thr[a, b, c]:
                     count += 1
-    flat = np.empty(count, np.int64)
-    ijk = np.empty((count, 3), np.int64)
-    xyz = np.empty((count, 3))
-    vol = np.empty(count)
-    inside = np.zeros(count, np.bool_)
-    forcing = np.zeros(count, np.bool_)
-    const = np.empty(count)
-    nbr = np.zeros((count, 6), np.int64)
-    coef = np.zeros((count, 6))
-    vbody = np.empty(count)
+    flat, ijk, xyz, vol, inside, forcing, const, nbr, coef, vbody = allocate_points(count)
     n1, n2 = dims[1], dims[2]
     p = 0
     for a in range(1, ni - 1):

@@ -3,6 +3,7 @@ body-frame coordinates of an inertial point, the rigid-body velocity, and the un
 from __future__ import annotations
 
 import numba
+import numpy as np
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -35,3 +36,12 @@ def axis_step(axis, sgn):
     if axis == 1:
         return 0, sgn, 0
     return 0, 0, sgn
+
+
+@numba.njit(cache=True, error_model="numpy")
+def allocate_points(count):
+    """Empty per-point arrays of a ComponentPoints (flat, ijk, xyz, volume, inside, forcing, const, nbr,
+    coef, body_velocity) for ``count`` points; inside/forcing False, nbr/coef zero."""
+    return (np.empty(count, np.int64), np.empty((count, 3), np.int64), np.empty((count, 3)), np.empty(count),
+            np.zeros(count, np.bool_), np.zeros(count, np.bool_), np.empty(count),
+            np.zeros((count, 6), np.int64), np.zeros((count, 6)), np.empty(count))

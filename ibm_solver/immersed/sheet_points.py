@@ -35,7 +35,7 @@ import math
 import numba
 import numpy as np
 
-from .pointwise import axis_step, body_coords, rigid_velocity
+from .pointwise import allocate_points, axis_step, body_coords, rigid_velocity
 from .shapes import planform_edges
 
 ON_SHEET = 1e-12  # |X_f| below this fraction of the local spacing: the point lies on the sheet
@@ -129,16 +129,7 @@ def _classify(params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz, first,
                 if m != 0:
                     kind[a, b, c] = 1 if m > 0 else 2
                     count += 1
-    flat = np.empty(count, np.int64)
-    ijk = np.empty((count, 3), np.int64)
-    xyz = np.empty((count, 3))
-    vol = np.empty(count)
-    inside = np.zeros(count, np.bool_)
-    forcing = np.zeros(count, np.bool_)
-    const = np.empty(count)
-    nbr = np.zeros((count, 6), np.int64)
-    coef = np.zeros((count, 6))
-    vbody = np.empty(count)
+    flat, ijk, xyz, vol, inside, forcing, const, nbr, coef, vbody = allocate_points(count)
     cell_cut = np.zeros((count, 2), np.bool_)
     n1, n2 = dims[1], dims[2]
     p = 0
