@@ -18,10 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ibm_solver.casefile.bodies import build_forcing
+from ibm_solver.casefile.bodies import build_bodies, build_forcing
 from ibm_solver.casefile.flow import build_grid
 from ibm_solver.casefile.loader import case_from_dict
 from ibm_solver.forces import force_coefficient
+from ibm_solver.immersed import Kim2001Forcing
 from ibm_solver.parallel import SerialDecomposition
 from ibm_solver.simulation import build_boundary_conditions
 from ibm_solver.state import FlowState
@@ -75,15 +76,21 @@ def load(name: str, delta: float | None = None, end_time: float | None = None, c
     return case_from_dict(raw, f"{name}.toml")
 
 
-def run_case(case, max_velocity: float = 1.0, every=None, initial=None, on_step=None):
+def run_case(case, max_velocity: float = 1.0, every=None, initial=None, on_step=None, bodies=None):
     """Run the case with its bodies; returns (forcing, stepper, state, grid, wall seconds per step).
+    ``bodies``: optional function of the case's Body list returning the bodies to use (e.g. a motion
+    that [bodies] cannot express).
     dt = cfl * min spacing / max_velocity (fixed, so that the RK3 force records are equally spaced).
     ``initial(state, grid)``: optional change of the initial field (before the first step);
     ``on_step(state, forcing, grid)``: optional call after every step (diagnostics)."""
     grid = build_grid(case["grid"])
     dec = SerialDecomposition(grid)
     bc = build_boundary_conditions(dec, case["boundary"])
-    forcing = build_forcing(dec, case["bodies"])
+    if bodies is None:
+        forcing = build_forcing(dec, case["bodies"])
+    else:
+        sec = case["bodies"]
+        forcing = Kim2001Forcing(dec, bodies(build_bodies(sec)), band=sec["band"], max_fraction=sec["max_fraction"])
     ts = TimeStepper(dec, bc, case["flow"]["reynolds"], forcing=forcing)
     st = FlowState.zeros(grid)
     if initial is not None:
