@@ -61,8 +61,11 @@ def parse_ranges(items: list[str]) -> dict[str, tuple[float, float]]:
 
 
 def load(name: str, delta: float | None = None, end_time: float | None = None, cfl: float | None = None,
-         ranges: dict | None = None):
+         ranges: dict | None = None, body: dict | None = None):
+    """The case cases/<name>.toml with the given overrides (``body``: keys of its first [[bodies.body]])."""
     raw = tomllib.loads((ROOT.parent / "cases" / f"{name}.toml").read_text())
+    if body:
+        raw["bodies"]["body"][0].update(body)
     for ax, (lo, hi) in (ranges or {}).items():
         raw["grid"][ax]["range"] = [lo, hi]
     if delta is not None:

@@ -19,9 +19,24 @@ import ibm_common as common  # noqa: E402
 from ibm_solver.immersed.forcing_points import classify_component  # noqa: E402
 
 
+def sheet_relative_flux(st, forcing, grid) -> float:
+    """The same for a sheet (normal along x): in each grid row crossing it, u linearly interpolated at the
+    sheet between the two u-points that straddle it, minus the plate's velocity, times the row height."""
+    body = forcing.bodies[0]
+    _, x0, v0, _ = body.state(st.t)
+    xs = x0[0]
+    i = int(np.searchsorted(grid.x.faces, xs)) - 1        # faces i <= xs < i + 1
+    w = (xs - grid.x.faces[i]) / (grid.x.faces[i + 1] - grid.x.faces[i])
+    rows = np.nonzero(np.abs(grid.y.centres) < 0.5)[0]
+    u_s = (1 - w) * st.u[i, rows, 1] + w * st.u[i + 1, rows, 1]
+    return float(np.sum((u_s - v0[0]) * grid.y.cell_width[rows]))
+
+
 def relative_flux(st, forcing, grid) -> float:
     """Volume flux through the plate relative to it, per unit span, over U c (U = 1, c = 1)."""
     body = forcing.bodies[0]
+    if body.shape.thickness == 0.0:
+        return sheet_relative_flux(st, forcing, grid)
     pts = classify_component(grid, 0, body, st.t)
     _, _, v0, _ = body.state(st.t)
     flux = 0.0
@@ -36,8 +51,11 @@ def relative_flux(st, forcing, grid) -> float:
 
 def main():
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    args = common.arguments(__doc__, 0.02)
-    case = common.load("impulsive_plate", args.delta, args.end_time, args.cfl, common.parse_ranges(args.range))
+    p = common.parser(__doc__, 0.02)
+    p.add_argument("--plate-model", choices=("slab", "sheet"), default=None, help="override the case's plate_model")
+    args = p.parse_args()
+    case = common.load("impulsive_plate", args.delta, args.end_time, args.cfl, common.parse_ranges(args.range),
+                       body={"plate_model": args.plate_model} if args.plate_model else None)
     leak_t, leak = [], []
 
     def record(st, forcing, grid):

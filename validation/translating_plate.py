@@ -33,10 +33,10 @@ RUNS = [  # (model, thickness, moving, cfl)
 SHEET_SHARE_LIMIT = 0.03
 
 
-def plate_case(model: str, thickness: float, moving: bool, cfl: float):
+def plate_case(model: str, thickness: float, moving: bool, cfl: float, h: float = H):
     """The case dict of one run (plate chord along -x at incidence alpha, leading edge upstream)."""
     fine_x = [-0.7 - END, 1.2] if moving else [-0.7, 1.2]
-    stretched = dict(kind="stretched", delta=H, ratio=1.12)
+    stretched = dict(kind="stretched", delta=h, ratio=1.12)
     raw = {"case": {"name": "translating_plate"},
            "grid": {"x": dict(stretched, range=[-6.0, 10.0], fine=fine_x),
                     "y": dict(stretched, range=[-6.0, 6.0], fine=[-0.8, 0.6]),
@@ -54,8 +54,8 @@ def plate_case(model: str, thickness: float, moving: bool, cfl: float):
     return case_from_dict(raw, "translating_plate.toml")
 
 
-def run_one(model, thickness, moving, cfl):
-    case = plate_case(model, thickness, moving, cfl)
+def run_one(model, thickness, moving, cfl, h=H):
+    case = plate_case(model, thickness, moving, cfl, h)
 
     def uniform_stream(state, grid):   # the fixed plate: the stream exists at t = 0, as the moving plate's relative flow
         if not moving:
@@ -72,7 +72,7 @@ def run_one(model, thickness, moving, cfl):
     cl = coef * float(np.mean(s["force"][sel, 1]))
     cd = coef * float(np.mean(s["force"][sel, 0]))
     return {"model": model, "thickness": thickness if model == "slab" else 0.0, "plate": "moving" if moving else "fixed",
-            "cfl": cfl, "C_N": round(cn, 4), "C_T": round(ct, 4), "C_T/C_N %": round(100 * ct / cn, 2),
+            "h": h, "cfl": cfl, "C_N": round(cn, 4), "C_T": round(ct, 4), "C_T/C_N %": round(100 * ct / cn, 2),
             "D/L/tan(a) - 1 %": round(100 * (cd / cl / math.tan(math.radians(ALPHA_DEG)) - 1), 1),
             "cells": grid.cells, "steps": len(s["t"]), "wall_s": round(wall * len(s["t"]), 1)}, s
 
@@ -86,12 +86,12 @@ def main():
     out = common.results_dir("translating_plate", args.tag)
     rows, histories = [], {}
     for i in picks:
-        row, s = run_one(*RUNS[i])
+        row, s = run_one(*RUNS[i], h=args.delta)
         rows.append(row)
-        histories[f"{row['model']}_{row['thickness']}_{row['plate']}_cfl{row['cfl']}"] = s
+        histories[f"{row['model']}_{row['thickness']}_{row['plate']}_h{row['h']}_cfl{row['cfl']}"] = s
         print(row, flush=True)
     ok = all(abs(r["C_T/C_N %"]) <= 100 * SHEET_SHARE_LIMIT for r in rows if r["model"] == "sheet")
-    info = {"alpha_deg": ALPHA_DEG, "reynolds": RE, "h": H, "span": SPAN, "window": WINDOW,
+    info = {"alpha_deg": ALPHA_DEG, "reynolds": RE, "h": args.delta, "span": SPAN, "window": WINDOW,
             "criterion": f"sheet |C_T| / C_N <= {SHEET_SHARE_LIMIT:.0%}", "pass": ok}
     md = common.write_summary(out, "Translating AR-3 plate at 35 deg, Re 12000: moving against fixed (Galilean pair)",
                               rows, info)
