@@ -109,15 +109,15 @@ def _local_spacing(px, py, pz, i, j, k, active):
     return h
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _classify(params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz, first, last, active, dims, X):
-    nbr_ijk = np.zeros((6, 3), np.int64)
-    svals = np.zeros(6)
-    vvals = np.zeros(6)
+@numba.njit(cache=True, error_model="numpy", parallel=True)
+def _point_kinds(params, table, R, x0, v0, om, comp, px, py, pz, first, active, X):
+    """kind[a, b, c]: 1 forcing point, 2 on the sheet, 0 neither, for the box points (interior of X's box)."""
     ni, nj, nk = X.shape
-    kind = np.zeros((ni, nj, nk), np.int8)   # 1: forcing point, 2: on the sheet
-    count = 0
-    for a in range(1, ni - 1):
+    kind = np.zeros((ni, nj, nk), np.int8)
+    for a in numba.prange(1, ni - 1):
+        nbr_ijk = np.zeros((6, 3), np.int64)
+        svals = np.zeros(6)
+        vvals = np.zeros(6)
         i = first[0] - 1 + a
         for b in range(1, nj - 1):
             j = first[1] - 1 + b
@@ -128,6 +128,21 @@ def _classify(params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz, first,
                            nbr_ijk, svals, vvals)
                 if m != 0:
                     kind[a, b, c] = 1 if m > 0 else 2
+    return kind
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _classify(params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz, first, last, active, dims, X):
+    nbr_ijk = np.zeros((6, 3), np.int64)
+    svals = np.zeros(6)
+    vvals = np.zeros(6)
+    ni, nj, nk = X.shape
+    kind = _point_kinds(params, table, R, x0, v0, om, comp, px, py, pz, first, active, X)
+    count = 0
+    for a in range(1, ni - 1):
+        for b in range(1, nj - 1):
+            for c in range(1, nk - 1):
+                if kind[a, b, c] != 0:
                     count += 1
     flat, ijk, xyz, vol, inside, forcing, const, nbr, coef, vbody = allocate_points(count)
     cell_cut = np.zeros((count, 2), np.bool_)
