@@ -119,8 +119,10 @@ def _resolution_line(run) -> str:
     deltas = [run.case["grid"][a].get("delta") for a in "xyz"]
     spacing = (f"{deltas[0]:g}" if len(set(deltas)) == 1 else " / ".join(f"{d:g}" for d in deltas)) \
         if None not in deltas else "not uniform"
-    return (f"Fine-box spacing delta = {spacing} c_mean; plate thickness t = {run.case['wing'].wing.thickness:g} "
-            f"c_mean (spec: 0.06; grid III has delta = 0.02).")
+    wing_body = next(b for b in run.case["bodies"]["body"] if b["shape"] == "wing")
+    plate = ("the wing is a sheet (zero thickness, docs/immersed.md)" if wing_body["plate_model"] == "sheet" else
+             f"plate thickness t = {run.case['wing'].wing.thickness:g} c_mean")
+    return f"Fine-box spacing delta = {spacing} c_mean; {plate} (spec: t = 0.06; grid III has delta = 0.02)."
 
 
 def write_report(run_dir, out_dir=None, case_path=None) -> dict:
