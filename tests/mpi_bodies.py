@@ -111,5 +111,6 @@ if __name__ == "__main__":
     except Exception:
         traceback.print_exc()
         sys.stdout.flush()
+        code = 1
         COMM.Abort(1)
     sys.exit(code)

@@ -267,8 +267,14 @@ def test_bundled_beetle_on_two_ranks_and_restart_on_one(tmp_path):
     stopped at step 10 on 2 ranks and finished on 1 reproduces it."""
     from ibm_solver.commands.run import bundled_case_path
 
-    full = bundled_case_path()
-    text = full.read_text()
+    sheet_text = bundled_case_path().read_text()
+    assert 'plate_model = "sheet"' in sheet_text
+    # a sheet runs on one rank: refused under mpiexec with exit 2, naming the key
+    sheet = write_case(tmp_path, sheet_text, "sheet.toml")
+    result = run_cli(sheet, tmp_path / "sheet", 2)
+    assert result.returncode == 2 and "bodies.wing.plate_model" in result.stderr, result.stderr[-3000:]
+    text = sheet_text.replace('plate_model = "sheet"', 'plate_model = "slab"')
+    full = write_case(tmp_path, text, "full.toml")
     assert "\n[time]\n" in text
     part = write_case(tmp_path, text.replace("\n[time]\n", "\n[time]\nsteps = 10\n"), "part.toml")
     run_ok(full, tmp_path / "serial")

@@ -84,7 +84,7 @@ def grid_shape_for(cells: int) -> tuple[int, int, int]:
     return tuple(max(4, int(round(r * base))) for r in SHAPE_RATIOS)
 
 
-PLATE_BODY = {"name": "plate", "shape": "plate", "chord": 0.6, "span": [-0.4, 0.4],
+PLATE_BODY = {"name": "plate", "shape": "plate", "plate_model": "slab", "chord": 0.6, "span": [-0.4, 0.4],
               "motion": "sinusoidal", "amplitude": 0.2, "frequency": 1.0, "direction": [0.0, 1.0, 0.0]}
 PLATE_THICKNESS = 0.12   # or 1.5 x the largest cell width, whichever is larger (no leakage)
 
