@@ -114,6 +114,15 @@ def test_malformed_toml_names_the_file_and_line(tmp_path):
     assert "line 3" in info.value.message
 
 
+def test_case_file_with_a_utf8_byte_order_mark_loads_as_without(tmp_path):
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[1] / "cases" / "cavity2d_re100.toml").read_text(encoding="utf-8")
+    plain, bom = tmp_path / "plain.toml", tmp_path / "bom.toml"
+    plain.write_text(text, encoding="utf-8")
+    bom.write_bytes(b"\xef\xbb\xbf" + text.encode("utf-8"))
+    assert load_case(bom).fingerprint == load_case(plain).fingerprint
+
+
 def test_fingerprint_ignores_time_and_output_but_not_physics():
     base = case_from_dict(GOOD).fingerprint
     assert case_from_dict(with_change("time.steps", 99)).fingerprint == base

@@ -22,6 +22,12 @@ def test_run_and_bench_are_registered():
     assert set(sub.choices) <= set(cli.COMMANDS)
 
 
+def test_verbose_and_quiet_together_are_refused(tmp_path):
+    r = run_cli("-v", "-q", "run", str(tmp_path / "nope.toml"))
+    assert r.returncode == 2 and "not allowed with" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "nope.toml").exists() and list(tmp_path.iterdir()) == []
+
+
 def test_missing_case_file_exit_2(tmp_path):
     r = run_cli("run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o"))
     assert r.returncode == 2

@@ -166,10 +166,11 @@ def parse_toml(text: str, source: str) -> dict:
 
 
 def load_case(path) -> Case:
-    """Read, parse and validate a case file.  Every problem raises CaseError before any work is done."""
+    """Read, parse and validate a case file.  Every problem raises CaseError before any work is done.
+    A UTF-8 byte-order mark (as some Windows editors write) is accepted."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise CaseError(str(path), "case file not found") from None
     except (OSError, UnicodeDecodeError) as e:
