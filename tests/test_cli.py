@@ -28,6 +28,23 @@ def test_verbose_and_quiet_together_are_refused(tmp_path):
     assert not (tmp_path / "nope.toml").exists() and list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("name", ["../../escaped", "a/b", "..", "x\\y"])
+def test_run_name_that_would_leave_runs_is_refused(tmp_path, name):
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[1] / "cases" / "cavity2d_re100.toml").read_text()
+    case = tmp_path / "case.toml"
+    case.write_text(text.replace('name = "cavity2d_re100"', f"name = {name!r}".replace("'", '"')))
+    r = subprocess.run([sys.executable, "-m", "ibm_solver.cli", "run", str(case)], capture_output=True, text=True,
+                       timeout=120, cwd=tmp_path)
+    assert r.returncode == 2 and r.stderr.startswith("case error: case.name:") and "Traceback" not in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["case.toml"]
+
+
+def test_compare_on_a_missing_directory_names_it(tmp_path):
+    r = run_cli("compare", str(tmp_path / "nothing"))
+    assert r.returncode == 2 and r.stderr.startswith(f"case error: {tmp_path / 'nothing'}: run directory not found")
+
+
 def test_missing_case_file_exit_2(tmp_path):
     r = run_cli("run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o"))
     assert r.returncode == 2

@@ -26,9 +26,18 @@ CFL_LIMIT = 1.7
 ESTIMATED_BYTES_PER_CELL = 400
 
 # ---------------------------------------------------------------------------------------------- [case]
+def _run_name_problem(name: str):
+    """Why ``name`` cannot name a folder under runs/ (None if it can)."""
+    if not name.strip():
+        return "must not be empty"
+    if "/" in name or "\\" in name or name.strip() in (".", ".."):
+        return "must be a plain name (no '/', '\\', '.' or '..'): it names the folder runs/<name>"
+    return None
+
+
 CASE_SPECS = {
-    "name": Spec(str, REQUIRED, check=lambda s: None if s.strip() else "must not be empty",
-                 doc="short name of the run, used in outputs"),
+    "name": Spec(str, REQUIRED, check=_run_name_problem,
+                 doc="short name of the run, used in outputs (the default output folder runs/<name>)"),
     "description": Spec(str, ""),
 }
 

@@ -79,6 +79,8 @@ def find_case_file(run_dir: Path, summary: dict, case_path=None) -> Path:
 
 def load_run(run_dir, case_path=None) -> RunData:
     run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise CaseError(str(run_dir), "run directory not found")
     try:
         summary = json.loads((run_dir / "summary.json").read_text())
     except FileNotFoundError:
