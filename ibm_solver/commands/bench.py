@@ -8,8 +8,9 @@ stage (the stepper's own timers, plus "other" for the rest), and bytes per cell 
 from getrusage minus the peak before the big problem was allocated, over the cell count).
 
 Also reported: the modelled main-memory traffic per cell and step (:func:`traffic_model`, stated in
-docs/performance.md) and the bandwidth it implies, as a fraction of the ~30 GB/s the 2-core machine
-streams (../shared/design.md, "Machine limits").  ``--plate`` adds a thin plate oscillating across the
+docs/performance.md) and the bandwidth it implies, as a fraction of the ~30 GB/s the 2-core development
+machine streams with 2 threads (``STREAM_BANDWIDTH_GB_S``; the figure of the project's design notes,
+restated in docs/performance.md).  ``--plate`` adds a thin plate oscillating across the
 box (Kim et al. 2001 forcing, ``[bodies]`` section) and reports the forcing share of the step.
 """
 from __future__ import annotations
