@@ -32,6 +32,7 @@ import h5py
 import numpy as np
 
 from ..io.timeseries import TimeSeriesWriter
+from ..kinematics import Kinematics
 from .coefficients import force_coefficient, lift_drag, power_coefficient, vertical_force_eq28
 
 logger = logging.getLogger(__name__)
@@ -113,15 +114,14 @@ class ForceRecorder:
         self.t_last = t
         a = kin.dimensional.sample(t * kin.time_unit)
         phi, eta, dphi = float(a.phi), float(a.eta), float(a.dphi) * kin.time_unit
-        deta = float(a.deta) * kin.time_unit
         Q = kin.pose(t)[0]
         area = s.reference_area
         fw = Q.T @ rec.force
         tw = Q.T @ rec.torque
-        # omega in wing components (kinematics.Kinematics.omega_psi): sweep (phidot sin eta, phidot cos eta, 0),
-        # pitch (0, 0, etadot)
-        p_sweep = -dphi * (math.sin(eta) * tw[0] + math.cos(eta) * tw[1])
-        p_pitch = -deta * tw[2]
+        # omega in wing components: its x, y parts are the sweep's, its z part the pitch rate etadot
+        omega = Kinematics.omega_psi(a)[0] * kin.time_unit
+        p_sweep = -float(omega[0] * tw[0] + omega[1] * tw[1])
+        p_pitch = -float(omega[2] * tw[2])
         lift, drag = lift_drag(fw, eta, dphi)
         row = {"t": t, "step": int(rec.step), "dt": dt, "phi": phi, "eta": eta, "dphi": dphi,
                "Fx": rec.force[0], "Fy": rec.force[1], "Fz": rec.force[2],
@@ -214,14 +214,15 @@ def compact_forces(src, dst, period: float, max_rows: int = 2000) -> int:
             start = i + 1
     ends = np.asarray(ends)
     starts = np.r_[0, ends[:-1] + 1]
+    span = np.add.reduceat(dt, starts)
     out = {}
     for key, v in cols.items():
         if key in INSTANT_COLUMNS:
             out[key] = v[ends]
         elif key == "dt":
-            out[key] = np.add.reduceat(dt, starts)
+            out[key] = span
         else:
-            out[key] = np.add.reduceat(v * dt, starts) / np.add.reduceat(dt, starts)
+            out[key] = np.add.reduceat(v * dt, starts) / span
     with atomic_output(dst) as tmp:
         with h5py.File(tmp, "w") as f:
             f.attrs["compacted_from_rows"] = n

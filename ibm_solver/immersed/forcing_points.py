@@ -43,7 +43,7 @@ import numba
 import numpy as np
 
 from ..errors import CaseError
-from .pointwise import allocate_points, axis_step, body_coords, rigid_velocity
+from .pointwise import allocate_points, axis_step, body_coords, max_spacing, rigid_velocity
 from .shapes import KIND_SHEET, level_at
 from .sheet_points import classify_sheet
 
@@ -170,21 +170,6 @@ def _level_inertial(kind, params, table, R, x0, x, y, z):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _max_spacing(px, py, pz, i, j, k, active):
-    """Largest distance from point (i, j, k) to its neighbours along the active axes."""
-    h = 0.0
-    for axis in range(3):
-        if not active[axis]:
-            continue
-        c = px if axis == 0 else (py if axis == 1 else pz)
-        idx = i if axis == 0 else (j if axis == 1 else k)
-        lo = max(idx - 1, 0)
-        hi = min(idx + 1, c.size - 1)
-        h = max(h, c[idx] - c[lo], c[hi] - c[idx])
-    return h
-
-
-@numba.njit(cache=True, error_model="numpy")
 def _crossing(kind, params, table, R, x0, xa, ya, za, fa, xb, yb, zb, fb, n_refine):
     """Fraction t in [0, 1] from a (level fa <= 0) to b (level fb > 0) where the level is zero."""
     ta, tb = 0.0, 1.0
@@ -213,7 +198,7 @@ def _classify(kind, params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz,
     for a in range(ni):
         for b in range(nj):
             for c in range(nk):
-                thr[a, b, c] = (band + TIE) * _max_spacing(px, py, pz, first[0] - 1 + a, first[1] - 1 + b,
+                thr[a, b, c] = (band + TIE) * max_spacing(px, py, pz, first[0] - 1 + a, first[1] - 1 + b,
                                                            first[2] - 1 + c, active)
     count = 0
     for a in range(1, ni - 1):

@@ -1,5 +1,6 @@
 """Numba helpers shared by the forcing-point kernels (:mod:`.forcing_points`, :mod:`.sheet_points`):
-body-frame coordinates of an inertial point, the rigid-body velocity, and the unit steps along the axes."""
+body-frame coordinates of an inertial point, the rigid-body velocity, the unit steps along the axes, a
+point's local spacing and the allocation of the per-point arrays."""
 from __future__ import annotations
 
 import numba
@@ -45,3 +46,18 @@ def allocate_points(count):
     return (np.empty(count, np.int64), np.empty((count, 3), np.int64), np.empty((count, 3)), np.empty(count),
             np.zeros(count, np.bool_), np.zeros(count, np.bool_), np.empty(count),
             np.zeros((count, 6), np.int64), np.zeros((count, 6)), np.empty(count))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def max_spacing(px, py, pz, i, j, k, active):
+    """Largest distance from point (i, j, k) to its neighbours along the active axes."""
+    h = 0.0
+    for axis in range(3):
+        if not active[axis]:
+            continue
+        c = px if axis == 0 else (py if axis == 1 else pz)
+        idx = i if axis == 0 else (j if axis == 1 else k)
+        lo = max(idx - 1, 0)
+        hi = min(idx + 1, c.size - 1)
+        h = max(h, c[idx] - c[lo], c[hi] - c[idx])
+    return h

@@ -35,7 +35,7 @@ import math
 import numba
 import numpy as np
 
-from .pointwise import allocate_points, axis_step, body_coords, rigid_velocity
+from .pointwise import allocate_points, axis_step, body_coords, max_spacing, rigid_velocity
 from .shapes import planform_edges
 
 ON_SHEET = 1e-12  # |X_f| below this fraction of the local spacing: the point lies on the sheet
@@ -98,17 +98,6 @@ def _point(params, table, R, x0, v0, om, comp, px, py, pz, i, j, k, a, b, c, X, 
     return m
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _local_spacing(px, py, pz, i, j, k, active):
-    h = 0.0
-    for axis in range(3):
-        if active[axis]:
-            c = px if axis == 0 else (py if axis == 1 else pz)
-            idx = i if axis == 0 else (j if axis == 1 else k)
-            h = max(h, c[idx + 1] - c[idx], c[idx] - c[idx - 1])
-    return h
-
-
 @numba.njit(cache=True, error_model="numpy", parallel=True)
 def _point_kinds(params, table, R, x0, v0, om, comp, px, py, pz, first, active, X):
     """kind[a, b, c]: 1 forcing point, 2 on the sheet, 0 neither, for the box points (interior of X's box)."""
@@ -123,7 +112,7 @@ def _point_kinds(params, table, R, x0, v0, om, comp, px, py, pz, first, active, 
             j = first[1] - 1 + b
             for c in range(1, nk - 1):
                 k = first[2] - 1 + c
-                h = _local_spacing(px, py, pz, i, j, k, active)
+                h = max_spacing(px, py, pz, i, j, k, active)
                 m = _point(params, table, R, x0, v0, om, comp, px, py, pz, i, j, k, a, b, c, X, h, active,
                            nbr_ijk, svals, vvals)
                 if m != 0:
@@ -168,7 +157,7 @@ def _classify(params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz, first,
                     const[p] = vb
                     nbr[p, 0] = flat[p]
                 else:
-                    h = _local_spacing(px, py, pz, i, j, k, active)
+                    h = max_spacing(px, py, pz, i, j, k, active)
                     m = _point(params, table, R, x0, v0, om, comp, px, py, pz, i, j, k, a, b, c, X, h, active,
                                nbr_ijk, svals, vvals)
                     forcing[p] = True
