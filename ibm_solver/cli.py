@@ -54,7 +54,7 @@ def log_level(args) -> int:
 
 def _rank_tag() -> str:
     """"[rank r] " on MPI ranks other than 0 (every rank reports a collective error), else ""."""
-    from .parallel import world_rank
+    from .ns.parallel import world_rank
     rank = world_rank()
     return f"[rank {rank}] " if rank else ""
 
@@ -75,7 +75,7 @@ def _every_rank_stopped() -> bool:
     checkpoint or rank count), by a non-blocking barrier on a communicator used for nothing else,
     waited for at most ERROR_AGREEMENT_S."""
     import time
-    from .parallel import error_comm
+    from .ns.parallel import error_comm
 
     comm = error_comm()
     if comm is None:

@@ -16,7 +16,7 @@ validated :class:`~ibm_solver.casefile.loader.Case`, then advances in time with
 run reproduces an uninterrupted one bit for bit (same dt sequence, same arrays).
 
 Under ``mpiexec -n P`` (P > 1) and without an explicit ``decomposition`` the run is distributed
-(:func:`ibm_solver.parallel.make_decomposition`, process grid ``dims`` or the most balanced one); every
+(:func:`ibm_solver.ns.parallel.make_decomposition`, process grid ``dims`` or the most balanced one); every
 decision of the loop is collective and rank 0 writes every output (docs/parallel.md).
 """
 from __future__ import annotations
@@ -33,7 +33,7 @@ import numpy as np
 
 from .casefile.flow import build_grid
 from .errors import CaseError, DivergenceError, RunInterrupted
-from .initial import set_initial_field
+from .ns.initial import set_initial_field
 from .io.atomic import write_json_atomic
 from .io.checkpoint import read_checkpoint, write_checkpoint
 from .io.fields import FieldWriter
@@ -53,7 +53,7 @@ DT_GROWTH_LIMIT = 1.5  # an adaptive dt grows by at most this factor per step
 
 def build_boundary_conditions(decomposition, boundary_section):
     """BoundaryConditions for a validated [boundary] section."""
-    from .boundary import BoundaryConditions, ConvectiveOutflow, Inflow, Periodic, Symmetry, Wall
+    from .ns.boundary import BoundaryConditions, ConvectiveOutflow, Inflow, Periodic, Symmetry, Wall
 
     faces = {}
     for face, spec in boundary_section.items():
@@ -105,8 +105,8 @@ class Simulation:
 
     def __init__(self, case, out_dir, *, restart: bool = False, decomposition=None,
                  progress: str = "auto", poisson=None, forcing=None, stepper=None, dims=None):
-        from .parallel import make_decomposition
-        from .state import FlowState
+        from .ns.parallel import make_decomposition
+        from .ns.state import FlowState
 
         if not case.is_flow_run:
             raise CaseError("grid", "this case has no [grid] section, so it is not a flow run")
@@ -122,7 +122,7 @@ class Simulation:
             self.out_dir.mkdir(parents=True, exist_ok=True)
         self.boundary_conditions = build_boundary_conditions(self.decomposition, case["boundary"])
         if stepper is None:
-            from .timestepper import TimeStepper
+            from .ns.timestepper import TimeStepper
             stepper = TimeStepper(self.decomposition, self.boundary_conditions, case["flow"]["reynolds"],
                                   poisson=poisson, forcing=forcing)
         self.stepper = stepper

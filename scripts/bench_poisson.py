@@ -13,9 +13,9 @@ import time
 
 import numpy as np
 
-from ibm_solver.grid import Axis, Grid
-from ibm_solver.parallel import SerialDecomposition
-from ibm_solver.poisson import DirectPoissonSolver, assemble_laplacian
+from ibm_solver.ns.grid import Axis, Grid
+from ibm_solver.ns.parallel import SerialDecomposition
+from ibm_solver.ns.poisson import DirectPoissonSolver, assemble_laplacian
 
 
 def stretched_axis(n: int, periodic: bool = False) -> Axis:
@@ -41,7 +41,7 @@ def main(argv=None) -> None:
     rhs = rng.standard_normal(grid.shape)
     if args.mpi:
         from mpi4py import MPI
-        from ibm_solver.parallel import MPIDecomposition
+        from ibm_solver.ns.parallel import MPIDecomposition
         decomposition = MPIDecomposition(grid, MPI.COMM_WORLD)
         (x0, nxl), (y0, nyl), (z0, nzl) = decomposition.pencil_ranges(0)
         local_rhs = np.ascontiguousarray(rhs[x0:x0 + nxl, y0:y0 + nyl, z0:z0 + nzl])

@@ -9,7 +9,7 @@ import argparse
 from pathlib import Path
 import tomllib
 
-from ibm_solver.grid import Axis, stretched_nodes
+from ibm_solver.ns.grid import Axis, stretched_nodes
 
 REFERENCE = Path(__file__).resolve().parents[1] / "validation" / "reference" / "beetle.toml"
 

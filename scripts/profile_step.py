@@ -32,11 +32,11 @@ def build_bench(cells):
 
 
 def build_cavity(n, reynolds=100.0):
-    from ibm_solver.boundary import BoundaryConditions, Wall
-    from ibm_solver.grid import Axis, Grid
-    from ibm_solver.parallel import SerialDecomposition
-    from ibm_solver.state import FlowState
-    from ibm_solver.timestepper import TimeStepper
+    from ibm_solver.ns.boundary import BoundaryConditions, Wall
+    from ibm_solver.ns.grid import Axis, Grid
+    from ibm_solver.ns.parallel import SerialDecomposition
+    from ibm_solver.ns.state import FlowState
+    from ibm_solver.ns.timestepper import TimeStepper
 
     s = np.linspace(0.0, 1.0, n + 1)
     nodes = s - 0.5 * np.sin(2 * np.pi * s) / (2 * np.pi)

@@ -11,8 +11,8 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ibm_solver.grid import Axis, Grid, uniform_nodes
-from ibm_solver.parallel import SerialDecomposition
+from ibm_solver.ns.grid import Axis, Grid, uniform_nodes
+from ibm_solver.ns.parallel import SerialDecomposition
 
 
 def periodic_stretched_nodes(n: int, eps: float, length: float = 2 * math.pi) -> np.ndarray:
@@ -83,7 +83,7 @@ class SparseReferencePoisson:
 def poisson_for(decomposition):
     """The project's direct Poisson solver when it is available, else the sparse reference."""
     try:
-        from ibm_solver.poisson import DirectPoissonSolver
+        from ibm_solver.ns.poisson import DirectPoissonSolver
     except ImportError:
         return SparseReferencePoisson(decomposition)
     return DirectPoissonSolver(decomposition)
@@ -107,7 +107,7 @@ def single_thread():
 
 def taylor_green_2d(grid, t: float = 0.0, nu: float = 0.0):
     """(u, v, p) of the 2D Taylor-Green vortex on the grid's staggered points, halo layout."""
-    from ibm_solver.state import FlowState
+    from ibm_solver.ns.state import FlowState
     s = FlowState.zeros(grid, t=t)
     x, y = grid.x, grid.y
     f = math.exp(-2.0 * nu * t)
@@ -120,7 +120,7 @@ def taylor_green_2d(grid, t: float = 0.0, nu: float = 0.0):
 def streamfunction_state_2d(grid):
     """A discretely divergence-free 2D field from a streamfunction at the grid nodes (periodic [0, 2 pi]^2):
     u = d psi / dy, v = -d psi / dx, so D u = 0 to round-off on any grid."""
-    from ibm_solver.state import FlowState
+    from ibm_solver.ns.state import FlowState
     s = FlowState.zeros(grid)
     X, Y = np.meshgrid(grid.x.faces, grid.y.faces, indexing="ij")
     psi = np.sin(X) * np.sin(Y) + 0.5 * np.cos(2 * X + 1.0) * np.sin(Y + 0.3) + 0.3 * np.sin(3 * Y)

@@ -18,11 +18,11 @@ from ibm_solver.casefile.bodies import build_forcing
 from ibm_solver.casefile.flow import build_grid
 from ibm_solver.casefile.loader import case_from_dict
 from ibm_solver.commands.bench import bench_case_dict
-from ibm_solver.initial import set_initial_field
-from ibm_solver.parallel import MPIDecomposition, SerialDecomposition
+from ibm_solver.ns.initial import set_initial_field
+from ibm_solver.ns.parallel import MPIDecomposition, SerialDecomposition
 from ibm_solver.simulation import build_boundary_conditions
-from ibm_solver.state import FlowState
-from ibm_solver.timestepper import TimeStepper
+from ibm_solver.ns.state import FlowState
+from ibm_solver.ns.timestepper import TimeStepper
 
 COMM = MPI.COMM_WORLD
 TOL = 1e-12

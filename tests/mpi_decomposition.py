@@ -14,10 +14,10 @@ import numpy as np
 from mpi4py import MPI
 
 from ibm_solver.errors import CaseError
-from ibm_solver.grid import Axis, Grid
-from ibm_solver.parallel import MPIDecomposition, SerialDecomposition
-from ibm_solver.poisson import DirectPoissonSolver
-from ibm_solver.tridiagonal import solve_along_axis
+from ibm_solver.ns.grid import Axis, Grid
+from ibm_solver.ns.parallel import MPIDecomposition, SerialDecomposition
+from ibm_solver.ns.poisson import DirectPoissonSolver
+from ibm_solver.ns.tridiagonal import solve_along_axis
 
 COMM = MPI.COMM_WORLD
 TOL = 1e-12

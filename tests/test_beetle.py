@@ -312,7 +312,7 @@ def test_bundled_default_is_the_short_beetle():
 
 def test_q_criterion_of_rotation_and_strain():
     from ibm_solver.flapping.vortex import q_criterion
-    from ibm_solver.grid import Axis, Grid, stretched_nodes
+    from ibm_solver.ns.grid import Axis, Grid, stretched_nodes
     ax = [Axis(np.asarray(stretched_nodes((-2.0, 2.0), (-0.5, 0.5), 0.1, 1.2)), False) for _ in range(3)]
     grid = Grid(*ax)
     shape = grid.array_shape

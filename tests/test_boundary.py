@@ -5,13 +5,13 @@ import numpy as np
 import pytest
 
 from conftest import make_grid, poisson_for
-from ibm_solver.boundary import (BoundaryConditions, ConvectiveOutflow, Inflow, Periodic, Symmetry,
+from ibm_solver.ns.boundary import (BoundaryConditions, ConvectiveOutflow, Inflow, Periodic, Symmetry,
                                  Wall)
 from ibm_solver.errors import CaseError
-from ibm_solver.grid import uniform_nodes
-from ibm_solver.parallel import SerialDecomposition
-from ibm_solver.state import FlowState
-from ibm_solver.timestepper import TimeStepper
+from ibm_solver.ns.grid import uniform_nodes
+from ibm_solver.ns.parallel import SerialDecomposition
+from ibm_solver.ns.state import FlowState
+from ibm_solver.ns.timestepper import TimeStepper
 
 pytestmark = pytest.mark.usefixtures("single_thread")
 

@@ -4,16 +4,15 @@ import math
 import numpy as np
 import pytest
 
-from ibm_solver.forces import ControlVolumeForces, force_coefficient, timeseries_columns, timeseries_row
-from ibm_solver.grid import Axis, Grid, stretched_nodes, uniform_nodes
+from ibm_solver.immersed.control_volume import ControlVolumeForces, force_coefficient, timeseries_columns, timeseries_row
+from ibm_solver.ns.grid import Axis, Grid, stretched_nodes, uniform_nodes
 from ibm_solver.immersed import (Body, ConstantVelocity, Cylinder, FixedMotion, ImpulsiveStart,
                                  Kim2001Forcing, Plate)
 from ibm_solver.immersed.forcing_points import ComponentPoints
-from ibm_solver.parallel import SerialDecomposition
+from ibm_solver.ns.parallel import SerialDecomposition
 
-timestepper = pytest.importorskip("ibm_solver.timestepper")
-boundary = pytest.importorskip("ibm_solver.boundary")
-from ibm_solver.state import FlowState  # noqa: E402
+from ibm_solver.ns import boundary, timestepper
+from ibm_solver.ns.state import FlowState
 
 
 def _points(comp, xyz, vb, vol):

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ibm_solver.grid import Axis, Grid, stretched_nodes, uniform_nodes
+from ibm_solver.ns.grid import Axis, Grid, stretched_nodes, uniform_nodes
 
 REFERENCE = Path(__file__).resolve().parents[1] / "validation" / "reference" / "beetle.toml"
 

@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 
 from ibm_solver.errors import CaseError
-from ibm_solver.grid import Axis, Grid, stretched_nodes, uniform_nodes
+from ibm_solver.ns.grid import Axis, Grid, stretched_nodes, uniform_nodes
 from ibm_solver.immersed import (Body, Box, ConstantVelocity, Cylinder, FixedMotion, Kim2001Forcing,
                                  Plate, SinusoidalTranslation, Sphere, rotation_xyz, rotation_z)
 from ibm_solver.immersed.forcing_points import BAND, TIE, classify_component, inside_mask_full, point_coordinates
-from ibm_solver.parallel import SerialDecomposition
+from ibm_solver.ns.parallel import SerialDecomposition
 
 
 def grid_2d(n=40, lo=-2.0, hi=2.0):
@@ -208,7 +208,7 @@ def test_mass_source_sums_to_zero_and_divergence_identity():
 
 
 def test_projection_gives_divergence_equal_to_mass_source():
-    poisson = pytest.importorskip("ibm_solver.poisson")
+    from ibm_solver.ns import poisson
     g = grid_3d(16, stretched=True)
     body = Body("s", Sphere(0.35), SpinningMotion([0.02, 0.0, 0.0], [0.3, 0.0, 0.0], [0.0, 0.0, 2.0]))
     ibm, vel = _forced_setup(g, [body])

@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 
 from ibm_solver.errors import CaseError
-from ibm_solver.grid import Axis, Grid, stretched_nodes, uniform_nodes
+from ibm_solver.ns.grid import Axis, Grid, stretched_nodes, uniform_nodes
 from ibm_solver.io.atomic import atomic_output, write_json_atomic
 from ibm_solver.io.checkpoint import read_checkpoint, write_checkpoint
 from ibm_solver.io.fields import FieldWriter, cell_centred_fields, read_snapshot
 from ibm_solver.io.timeseries import TimeSeriesWriter, read_timeseries
-from ibm_solver.parallel import SerialDecomposition
-from ibm_solver.state import FlowState
+from ibm_solver.ns.parallel import SerialDecomposition
+from ibm_solver.ns.state import FlowState
 
 
 def small_grid(nx=6, ny=5, nz=4):
@@ -161,7 +161,7 @@ def test_killed_checkpoint_write_leaves_old_checkpoint(tmp_path):
             return out
         h5py.Group.create_dataset = dying
         from test_io import small_grid, random_state
-        from ibm_solver.parallel import SerialDecomposition
+        from ibm_solver.ns.parallel import SerialDecomposition
         g = small_grid()
         ck.write_checkpoint({str(path)!r}, SerialDecomposition(g), random_state(g, seed=2, step=9), 0.2, "fp")
     """)

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from conftest import make_grid, periodic_stretched_nodes, streamfunction_state_2d
-from ibm_solver import operators as ops
-from ibm_solver.state import FlowState
+from ibm_solver.ns import operators as ops
+from ibm_solver.ns.state import FlowState
 
 pytestmark = pytest.mark.usefixtures("single_thread")
 

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from ibm_solver.errors import CaseError
-from ibm_solver.grid import Axis, Grid
-from ibm_solver.parallel import SerialDecomposition, choose_dims, local_axis, split
-from ibm_solver.tridiagonal import solve_along_axis
+from ibm_solver.ns.grid import Axis, Grid
+from ibm_solver.ns.parallel import SerialDecomposition, choose_dims, local_axis, split
+from ibm_solver.ns.tridiagonal import solve_along_axis
 
 HERE = Path(__file__).parent
 MPIEXEC = shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which("mpiexec")

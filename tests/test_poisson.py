@@ -5,9 +5,9 @@ import logging
 import numpy as np
 import pytest
 
-from ibm_solver.grid import Axis, Grid
-from ibm_solver.parallel import SerialDecomposition
-from ibm_solver.poisson import DirectPoissonSolver, SparsePoissonSolver
+from ibm_solver.ns.grid import Axis, Grid
+from ibm_solver.ns.parallel import SerialDecomposition
+from ibm_solver.ns.poisson import DirectPoissonSolver, SparsePoissonSolver
 
 
 def random_axis(rng, n, periodic):
@@ -62,7 +62,7 @@ def test_residual_every_boundary_combination(periodic, solver_class):
 
 
 def test_direct_matches_sparse_on_stretched_grid():
-    from ibm_solver.grid import stretched_nodes
+    from ibm_solver.ns.grid import stretched_nodes
     x = Axis(stretched_nodes((-4.0, 4.0), (-1.0, 1.0), 0.1, 1.1))
     y = Axis(stretched_nodes((-3.0, 5.0), (-1.0, 1.0), 0.12, 1.08), periodic=True)
     z = Axis(stretched_nodes((0.0, 3.0), (0.0, 1.0), 0.1, 1.1))
@@ -115,7 +115,7 @@ def test_non_contiguous_rhs_and_debug_log(caplog):
     field = rng.standard_normal(grid.array_shape)
     rhs = field[1:-1, 1:-1, 1:-1]  # a view: not contiguous
     out = np.zeros(grid.array_shape)
-    with caplog.at_level(logging.DEBUG, logger="ibm_solver.poisson"):
+    with caplog.at_level(logging.DEBUG, logger="ibm_solver.ns.poisson"):
         DirectPoissonSolver(SerialDecomposition(grid)).solve(rhs, out)
     residual, _ = check_solution(grid, np.array(rhs), out[1:-1, 1:-1, 1:-1])
     assert residual <= 1e-10
@@ -123,7 +123,7 @@ def test_non_contiguous_rhs_and_debug_log(caplog):
 
 
 def test_dense_products_match_matmul_and_restore_blas_threads():
-    from ibm_solver.poisson import DenseProducts
+    from ibm_solver.ns.poisson import DenseProducts
     rng = np.random.default_rng(4)
     products = DenseProducts(3)
     before = [get() for _, get in products.setters]

@@ -7,10 +7,10 @@ import pytest
 
 from ibm_solver.casefile.bodies import build_bodies, load_body_sections
 from ibm_solver.errors import CaseError
-from ibm_solver.grid import Axis, Grid, stretched_nodes, uniform_nodes
+from ibm_solver.ns.grid import Axis, Grid, stretched_nodes, uniform_nodes
 from ibm_solver.immersed import Body, FixedMotion, Kim2001Forcing, Plate, Sheet, rotation_z
 from ibm_solver.immersed.forcing_points import classify_component, point_coordinates
-from ibm_solver.parallel import SerialDecomposition
+from ibm_solver.ns.parallel import SerialDecomposition
 
 from test_immersed_points import SpinningMotion, rigid_field
 

@@ -7,12 +7,12 @@ import pytest
 
 from conftest import (make_grid, periodic_stretched_nodes, poisson_for, streamfunction_state_2d,
                       taylor_green_2d)
-from ibm_solver.boundary import BoundaryConditions
-from ibm_solver.forcing import NoBodies
-from ibm_solver.grid import uniform_nodes
-from ibm_solver.parallel import SerialDecomposition
-from ibm_solver.state import FlowState
-from ibm_solver.timestepper import TimeStepper
+from ibm_solver.ns.boundary import BoundaryConditions
+from ibm_solver.ns.body_hook import NoBodies
+from ibm_solver.ns.grid import uniform_nodes
+from ibm_solver.ns.parallel import SerialDecomposition
+from ibm_solver.ns.state import FlowState
+from ibm_solver.ns.timestepper import TimeStepper
 
 pytestmark = pytest.mark.usefixtures("single_thread")
 

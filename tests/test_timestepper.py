@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from conftest import make_grid, poisson_for
-from ibm_solver.boundary import BoundaryConditions, Symmetry, Wall
-from ibm_solver.forcing import NoBodies
-from ibm_solver.parallel import SerialDecomposition
-from ibm_solver.state import FlowState
-from ibm_solver.timestepper import RK3_COEFFICIENTS, STAGES, TimeStepper
+from ibm_solver.ns.boundary import BoundaryConditions, Symmetry, Wall
+from ibm_solver.ns.body_hook import NoBodies
+from ibm_solver.ns.parallel import SerialDecomposition
+from ibm_solver.ns.state import FlowState
+from ibm_solver.ns.timestepper import RK3_COEFFICIENTS, STAGES, TimeStepper
 
 pytestmark = pytest.mark.usefixtures("single_thread")
 
@@ -166,7 +166,7 @@ class ThreadSpy(NoBodies):
 
 def test_small_grids_step_on_one_thread_and_the_callers_count_is_restored():
     import numba
-    from ibm_solver.timestepper import PARALLEL_MIN_CELLS
+    from ibm_solver.ns.timestepper import PARALLEL_MIN_CELLS
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("needs 2 numba threads")
     spy = ThreadSpy()

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_banded
 
-from ibm_solver.tridiagonal import allocate_work, solve_along_axis
+from ibm_solver.ns.tridiagonal import allocate_work, solve_along_axis
 
 
 def _coefficients(rng, size):
@@ -163,7 +163,7 @@ def test_fixed_rows_in_a_small_box_match_the_reference(axis, periodic):
 @pytest.mark.parametrize("periodic", [(False, False), (True, False), (False, True), (True, True)])
 @pytest.mark.parametrize("fixed_kind", ["none", "box", "random"])
 def test_fused_y_then_z_sweeps_equal_two_separate_sweeps(periodic, fixed_kind):
-    from ibm_solver.tridiagonal import solve_along_axes12
+    from ibm_solver.ns.tridiagonal import solve_along_axes12
     shape = (7, 13, 12)
     rng = np.random.default_rng(3)
     coef = [_coefficients(rng, shape[a]) for a in (1, 2)]

@@ -21,12 +21,12 @@ import numpy as np
 from ibm_solver.casefile.bodies import build_bodies, build_forcing
 from ibm_solver.casefile.flow import build_grid
 from ibm_solver.casefile.loader import case_from_dict
-from ibm_solver.forces import force_coefficient
+from ibm_solver.immersed.control_volume import force_coefficient
 from ibm_solver.immersed import Kim2001Forcing
-from ibm_solver.parallel import SerialDecomposition
+from ibm_solver.ns.parallel import SerialDecomposition
 from ibm_solver.simulation import build_boundary_conditions
-from ibm_solver.state import FlowState
-from ibm_solver.timestepper import TimeStepper
+from ibm_solver.ns.state import FlowState
+from ibm_solver.ns.timestepper import TimeStepper
 
 ROOT = Path(__file__).resolve().parent
 logger = logging.getLogger("validation")

@@ -12,10 +12,10 @@ import numpy as np
 import ibm_common as common
 from ibm_solver.casefile.bodies import build_forcing
 from ibm_solver.casefile.flow import build_grid
-from ibm_solver.parallel import SerialDecomposition
+from ibm_solver.ns.parallel import SerialDecomposition
 from ibm_solver.simulation import build_boundary_conditions
-from ibm_solver.state import FlowState
-from ibm_solver.timestepper import TimeStepper
+from ibm_solver.ns.state import FlowState
+from ibm_solver.ns.timestepper import TimeStepper
 
 
 def time_variant(case, variant: str, steps: int, warm: int) -> dict:

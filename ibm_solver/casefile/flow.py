@@ -2,7 +2,7 @@
 
 Every key is documented in ``docs/case_files.md``.  All quantities are non-dimensional (case units).
 The validated sections are plain dicts (JSON-serialisable, so that the case fingerprint can hash them);
-:func:`build_grid` turns the validated [grid] into a :class:`~ibm_solver.grid.Grid`.
+:func:`build_grid` turns the validated [grid] into a :class:`~ibm_solver.ns.grid.Grid`.
 """
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import os
 from typing import Any, Mapping
 
 from ..errors import CaseError
-from ..grid import Axis, Grid, stretched_nodes, uniform_nodes
+from ..ns.grid import Axis, Grid, stretched_nodes, uniform_nodes
 from .schema import REQUIRED, Spec, check_table, check_value, require_section
 
 logger = logging.getLogger(__name__)

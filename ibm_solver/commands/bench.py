@@ -107,11 +107,11 @@ def bench_case_dict(cells: int, plate: bool = False) -> dict:
 
 def _build(case):
     from ..casefile.flow import build_grid
-    from ..initial import set_initial_field
-    from ..parallel import make_decomposition
+    from ..ns.initial import set_initial_field
+    from ..ns.parallel import make_decomposition
     from ..simulation import build_boundary_conditions
-    from ..state import FlowState
-    from ..timestepper import TimeStepper
+    from ..ns.state import FlowState
+    from ..ns.timestepper import TimeStepper
 
     grid = build_grid(case["grid"])
     dec = make_decomposition(grid)   # MPIDecomposition under mpiexec -n P > 1
@@ -225,7 +225,7 @@ def run(args) -> int:
     from ..errors import CaseError
     from ..logging_setup import setup_logging
 
-    from ..parallel import world_rank, world_size
+    from ..ns.parallel import world_rank, world_size
 
     setup_logging(rank=world_rank(), size=world_size(), level=log_level(args))
     if args.cells < 64:

@@ -48,7 +48,7 @@ def run(args) -> int:
     from ..logging_setup import setup_logging
     from ..simulation import Simulation
 
-    from ..parallel import world_rank, world_size
+    from ..ns.parallel import world_rank, world_size
 
     rank, size = world_rank(), world_size()   # from the launcher's environment: no mpi4py import here
     setup_logging(rank=rank, size=size, level=log_level(args))

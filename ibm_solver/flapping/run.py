@@ -30,7 +30,7 @@ from ..casefile.bodies import build_forcing
 from ..casefile.flow import build_grid
 from ..errors import CaseError, RunInterrupted
 from ..io.atomic import atomic_output, write_json_atomic, write_text_atomic
-from ..parallel import make_decomposition
+from ..ns.parallel import make_decomposition
 from ..simulation import SUMMARY_NAME, Simulation
 from .recorder import FORCES_NAME, ForceRecorder
 from .setup import check_envelope, flapping_setup

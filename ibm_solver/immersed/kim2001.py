@@ -23,7 +23,7 @@ import logging
 import numpy as np
 
 from ..errors import CaseError
-from ..forces import ControlVolumeForces
+from .control_volume import ControlVolumeForces
 from .forcing_points import BAND, MAX_FRACTION, classify_component
 from .shapes import KIND_SHEET
 from .kernels import (apply_targets, clear_mask, cut_cell_totals, mark_cut_cells, scatter_mass_source,

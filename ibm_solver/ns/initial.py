@@ -1,6 +1,6 @@
 """Initial velocity and pressure fields named by ``[initial] kind`` (see docs/case_files.md).
 
-Each fills a :class:`~ibm_solver.state.FlowState` on its (local) grid, halos included, from the
+Each fills a :class:`~ibm_solver.ns.state.FlowState` on its (local) grid, halos included, from the
 analytic formula evaluated where each array lives (u on x-faces, p at centres, ...).  Wave numbers fit
 one period into each domain length, so that on a wall-bounded box the Taylor-Green fields have zero
 normal velocity on the walls.  Not a hot path: evaluated once per run with numpy broadcasting.

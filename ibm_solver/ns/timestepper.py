@@ -32,7 +32,7 @@ import numpy as np
 from . import operators as ops
 from . import tridiagonal
 from .blas_threads import SingleThreadedBLAS
-from .forcing import NoBodies
+from .body_hook import NoBodies
 
 logger = logging.getLogger(__name__)
 
@@ -129,11 +129,11 @@ class _Sweep:
 
 
 class TimeStepper:
-    """Advances a :class:`~ibm_solver.state.FlowState` by full RK3 steps.
+    """Advances a :class:`~ibm_solver.ns.state.FlowState` by full RK3 steps.
 
     ``reynolds`` may be ``math.inf`` (inviscid: no viscous term, no implicit sweeps).  ``poisson``:
-    an object with ``solve(rhs, out)`` (default :class:`ibm_solver.poisson.DirectPoissonSolver`);
-    ``forcing``: a :class:`ibm_solver.forcing.BodyForcing` (default: no bodies).  ``threads``: numba
+    an object with ``solve(rhs, out)`` (default :class:`ibm_solver.ns.poisson.DirectPoissonSolver`);
+    ``forcing``: a :class:`ibm_solver.ns.body_hook.BodyForcing` (default: no bodies).  ``threads``: numba
     threads for :meth:`step` (default: one below ``PARALLEL_MIN_CELLS`` local cells, else numba's
     current setting); the caller's setting is restored after each step.
     """

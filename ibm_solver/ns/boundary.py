@@ -38,7 +38,7 @@ from typing import Callable
 
 import numpy as np
 
-from .errors import CaseError
+from ..errors import CaseError
 
 logger = logging.getLogger(__name__)
 

@@ -5,7 +5,7 @@ decomposition implements the same interface.
 
 Interface (what kernels and solvers may rely on):
 
-* ``grid``: the global :class:`~ibm_solver.grid.Grid`; ``local_grid``: a Grid whose axes hold the
+* ``grid``: the global :class:`~ibm_solver.ns.grid.Grid`; ``local_grid``: a Grid whose axes hold the
   local block's coordinates, halos included (in serial, the global grid).
 * ``local_shape``: interior cells of the local block; ``offsets``: global index (0-based) of its
   first interior cell on each axis.
@@ -16,7 +16,7 @@ Interface (what kernels and solvers may rely on):
 * ``allreduce_sum``, ``allreduce_max``, ``allreduce_min``: global reductions of scalars or arrays.
 * ``rank``, ``size``, ``is_root``.
 * ``solve_tridiagonal(axis, lower, diag, upper, rhs, lo, hi, periodic, fixed=None, work=None,
-  add_to=None)``: :func:`ibm_solver.tridiagonal.solve_along_axis` on the local block, with the
+  add_to=None)``: :func:`ibm_solver.ns.tridiagonal.solve_along_axis` on the local block, with the
   coefficients and ``lo``/``hi`` in *global* indexing along ``axis`` (length ``grid.shape[axis] + 2``);
   under MPI the lines are transposed so that ``axis`` is local.  ``work`` is used only where the axis
   is local.  ``add_to``: the solution is added to this home-layout array (rows lo..hi, interior lines).
@@ -34,7 +34,7 @@ import logging
 
 import numpy as np
 
-from .errors import CaseError
+from ..errors import CaseError
 from .grid import Axis, Grid
 from . import tridiagonal
 
