@@ -1,19 +1,24 @@
-"""The run loop: ``Simulation(case, out_dir).run()``.
+"""The one run loop: ``Simulation(case, out_dir).run()`` runs every flow case, with or without bodies.
 
-Builds the grid, decomposition, boundary conditions, time stepper, initial state and outputs from a
-validated :class:`~ibm_solver.casefile.loader.Case`, then advances in time with
+The solver comes from the seam :func:`ibm_solver.assembly.build_solver`.  The loop advances in time with
 
 * a CFL-adaptive dt (``[time] cfl``; at most ``dt_max`` and the CFL limit of the prescribed boundary
-  velocities, growing by at most 1.5x per step, ``cfl * min spacing`` while nothing moves), lowered
-  where needed so that snapshot times and the end time are hit exactly; or a fixed ``[time] dt``;
+  velocities, growing by at most 1.5x per step; the first step from the initial field at most
+  ``cfl * min spacing / start speed``, the start speed covering inflow, moving walls and moving bodies:
+  ``assembly.start_speed``), lowered where needed so that snapshot times and the end time are hit
+  exactly; or a fixed ``[time] dt``;
 * a time-series row every ``[output] every`` steps, field snapshots at the requested times, and
   checkpoints every N steps / every N wall seconds / at the end;
 * guards after every step: a NaN or infinite value in the state, or the CFL number running away
-  (above 2 x the target, or above 1.7 with a fixed dt), stops the run with DivergenceError before any
+  (above both 2 x the target and 1.7, the RK3 convective stability limit; above 1.7 with a fixed dt), stops the run with DivergenceError before any
   output of the bad state is written; the last good checkpoint stays as it was.
 
+Observers (:mod:`ibm_solver.observers`) plug into the loop: the per-body force records (``forces.h5``)
+of every case with [bodies], and for a flapping wing its period means, downwash plane and vortex
+snapshots (:mod:`ibm_solver.flapping.observers`).  ``observers=`` adds more (diagnostics, tests).
+
 ``Simulation(case, out_dir, restart=True)`` continues from ``out_dir/checkpoint.h5``; the restarted
-run reproduces an uninterrupted one bit for bit (same dt sequence, same arrays).
+run reproduces an uninterrupted one bit for bit (same dt sequence, same arrays, same records).
 
 Under ``mpiexec -n P`` (P > 1) and without an explicit ``decomposition`` the run is distributed
 (:func:`ibm_solver.ns.parallel.make_decomposition`, process grid ``dims`` or the most balanced one); every
@@ -27,15 +32,14 @@ from pathlib import Path
 import signal
 import threading
 import time
-from typing import Callable
 
 import numpy as np
 
-from .casefile.flow import build_grid
+from .assembly import build_solver
 from .errors import CaseError, DivergenceError, RunInterrupted
-from .ns.initial import set_initial_field
 from .io.atomic import write_json_atomic
-from .io.checkpoint import read_checkpoint, write_checkpoint
+from .io.atomic import write_text_atomic
+from .io.checkpoint import checkpoint_time, read_checkpoint, write_checkpoint
 from .io.fields import FieldWriter
 from .io.timeseries import TimeSeriesWriter
 from .progress import Progress
@@ -43,6 +47,7 @@ from .progress import Progress
 logger = logging.getLogger(__name__)
 
 CHECKPOINT_NAME = "checkpoint.h5"
+CASE_COPY_NAME = "case.toml"      # the case file beside its outputs (compare, restart checks)
 TIMESERIES_NAME = "timeseries.h5"
 SUMMARY_NAME = "summary.json"
 WALL_TOTAL_KEY = "wall_s_total"  # checkpoint run attribute: run-loop wall time of all segments so far [s]
@@ -51,36 +56,16 @@ CFL_RUNAWAY_FACTOR = 2.0
 DT_GROWTH_LIMIT = 1.5  # an adaptive dt grows by at most this factor per step
 
 
-def build_boundary_conditions(decomposition, boundary_section):
-    """BoundaryConditions for a validated [boundary] section."""
-    from .ns.boundary import BoundaryConditions, ConvectiveOutflow, Inflow, Periodic, Symmetry, Wall
-
-    faces = {}
-    for face, spec in boundary_section.items():
-        kind = spec["kind"]
-        if kind == "wall":
-            faces[face] = Wall(velocity=tuple(spec["velocity"]))
-        elif kind == "symmetry":
-            faces[face] = Symmetry()
-        elif kind == "periodic":
-            faces[face] = Periodic()
-        elif kind == "inflow":
-            faces[face] = Inflow(velocity=tuple(spec["velocity"]))
-        elif kind == "convective_outflow":
-            faces[face] = ConvectiveOutflow(speed=spec["speed"])
-        else:  # the case-file validation makes this unreachable
-            raise CaseError(f"boundary.{face}.kind", f"unknown kind {kind!r}")
-    return BoundaryConditions(decomposition, faces)
-
-
 def boundary_convective_rate(grid, boundary_section) -> float:
     """max over faces of sum_b |V_b| / dx_b for the prescribed face velocities V (moving walls, inflow):
     dx along the face normal is the width of the adjacent cell, along the face the smallest width.
     The solver's CFL sees a boundary velocity only once the interior has picked it up; this bound keeps
     the first steps of an impulsive start (a lid, an inflow) within the CFL target too."""
+    from .ns.boundary import face_name
+
     rate = 0.0
     for a, ax in enumerate(grid.axes):
-        for s, face in enumerate((f"{'xyz'[a]}_low", f"{'xyz'[a]}_high")):
+        for s, face in enumerate((face_name(a, 0), face_name(a, 1))):
             velocity = boundary_section[face].get("velocity")
             if velocity is None:
                 continue
@@ -97,37 +82,35 @@ def boundary_convective_rate(grid, boundary_section) -> float:
 class Simulation:
     """One flow run described by ``case`` writing into ``out_dir``.
 
-    ``step_hooks``: callables ``hook(simulation)`` run after every step, before the guards (forces,
-    diagnostics, tests).  ``progress``: "auto", "bar", "line" or "none".  ``stepper``: an object with
-    the TimeStepper interface to use instead of building one (``poisson`` and ``forcing`` go to the
-    TimeStepper otherwise).  ``dims``: MPI process grid (p1, p2) when no ``decomposition`` is given.
+    ``observers``: more :class:`~ibm_solver.observers.Observer` objects, after the case's own (forces,
+    flapping).  ``progress``: "auto", "bar", "line" or "none".  ``decomposition``, ``dims``, ``poisson``,
+    ``body_transform``: passed to :func:`~ibm_solver.assembly.build_solver`.
     """
 
-    def __init__(self, case, out_dir, *, restart: bool = False, decomposition=None,
-                 progress: str = "auto", poisson=None, forcing=None, stepper=None, dims=None):
-        from .ns.parallel import make_decomposition
-        from .ns.state import FlowState
-
+    def __init__(self, case, out_dir, *, restart: bool = False, decomposition=None, progress: str = "auto",
+                 poisson=None, dims=None, observers=(), body_transform=None):
         if not case.is_flow_run:
-            raise CaseError("grid", "this case has no [grid] section, so it is not a flow run")
+            raise CaseError("grid", "this case has no [grid] section, so it is not a flow run "
+                                    "(a model-only case runs with `ibm-solver qs`)")
         self.case = case
         self.time_cfg = case["time"]
         self.output_cfg = case["output"]
         self.out_dir = Path(out_dir)
-        self.grid = build_grid(case["grid"])
-        # under mpiexec with more than one rank: MPIDecomposition (process grid ``dims`` or chosen)
-        self.decomposition = decomposition or make_decomposition(self.grid, dims)
+        t0 = checkpoint_time(self.out_dir / CHECKPOINT_NAME) if restart else 0.0
+        self.solver = solver = build_solver(case, decomposition=decomposition, dims=dims, t0=t0,
+                                            initial=not restart, poisson=poisson, body_transform=body_transform)
+        self.grid = solver.grid
+        self.decomposition = solver.decomposition
         self.is_root = self.decomposition.is_root
+        self.boundary_conditions = solver.boundary_conditions
+        self.stepper = solver.stepper
+        self.state = solver.state
+        self.period = solver.period
         if self.is_root:
             self.out_dir.mkdir(parents=True, exist_ok=True)
-        self.boundary_conditions = build_boundary_conditions(self.decomposition, case["boundary"])
-        if stepper is None:
-            from .ns.timestepper import TimeStepper
-            stepper = TimeStepper(self.decomposition, self.boundary_conditions, case["flow"]["reynolds"],
-                                  poisson=poisson, forcing=forcing)
-        self.stepper = stepper
-        self.state = FlowState.zeros(self.decomposition.local_grid)
-        self.step_hooks: list[Callable[["Simulation"], None]] = []
+            source = Path(case.source)
+            if not restart and source.is_file():
+                write_text_atomic(self.out_dir / CASE_COPY_NAME, source.read_text(encoding="utf-8-sig"))
         self.progress_mode = progress
         self.cfl_target = self.time_cfg["cfl"]
         self.dt_max = self.time_cfg["dt_max"] if self.time_cfg["dt_max"] is not None else math.inf
@@ -136,6 +119,10 @@ class Simulation:
             self.dt_max = min(self.dt_max, self.cfl_target / rate)
         # the step taken while nothing moves: CFL of a unit velocity on the smallest cell
         self.dt_at_rest = min(self.dt_max, self.cfl_target * self.grid.min_spacing())
+        # the first step from the initial field: the CFL limit of the prescribed speeds (inflow, walls, bodies),
+        # which the initial field does not yet carry
+        speed = solver.start_speed
+        self.dt_first = self.cfl_target * self.grid.min_spacing() / speed if speed > 0.0 else math.inf
         self.dt_prev = 0.0
         self.last_cfl = 0.0
         self.last_max_divergence = None
@@ -158,12 +145,13 @@ class Simulation:
             before = info.run.get(WALL_TOTAL_KEY)
             self.wall_seconds_before = None if before is None else float(before)
             logger.info("restarting from %s at step %d, t = %.6g", self.checkpoint_path, info.step, info.t)
-        else:
-            set_initial_field(self.state, self.decomposition, case["initial"])
         self.timeseries = TimeSeriesWriter(self.out_dir / TIMESERIES_NAME, restart_step=self.restarted_from,
                                            enabled=self.is_root)
         self.fields = FieldWriter(self.out_dir, self.decomposition, case.name,
                                   count=self.run_counters["fields_count"])
+        self.observers = case_observers(solver, self.out_dir) + list(observers)
+        for obs in self.observers:
+            obs.on_start(self)
 
     # ------------------------------------------------------------------------------------ properties
     @property
@@ -211,6 +199,8 @@ class Simulation:
             dt = self.dt_at_rest
         if self.dt_prev > 0.0:
             dt = min(dt, DT_GROWTH_LIMIT * self.dt_prev)
+        else:
+            dt = min(dt, self.dt_first)
         t = self.state.t
         for target in (self._next_field_time(), self.time_cfg["end_time"]):
             if target is None or target <= t:
@@ -263,6 +253,9 @@ class Simulation:
         return self.wall_seconds_before + self.loop_wall_seconds()
 
     def write_checkpoint(self) -> None:
+        """The observers' state and records, then the flow checkpoint."""
+        for obs in self.observers:
+            obs.on_checkpoint(self)
         run = dict(self.run_counters)
         total = self.wall_seconds_total()
         if total is not None:
@@ -277,8 +270,9 @@ class Simulation:
             reason = "the velocity field holds NaN or infinite values"
         elif not math.isfinite(self.decomposition.allreduce_sum(float(np.sum(self.state.p[1:-1, 1:-1, 1:-1])))):
             reason = "the pressure field holds NaN or infinite values"
-        elif self.time_cfg["adaptive"] and cfl > CFL_RUNAWAY_FACTOR * self.cfl_target:
-            reason = f"CFL = {cfl:.3g} ran away above {CFL_RUNAWAY_FACTOR:g} x the target {self.cfl_target:g}"
+        elif self.time_cfg["adaptive"] and cfl > max(CFL_RUNAWAY_FACTOR * self.cfl_target, CFL_FIXED_DT_LIMIT):
+            reason = (f"CFL = {cfl:.3g} ran away above {CFL_RUNAWAY_FACTOR:g} x the target {self.cfl_target:g} "
+                      f"and the stability limit {CFL_FIXED_DT_LIMIT:g}")
         elif not self.time_cfg["adaptive"] and cfl > CFL_FIXED_DT_LIMIT:
             reason = f"CFL = {cfl:.3g} with the fixed dt = {dt:g} exceeds {CFL_FIXED_DT_LIMIT:g}"
         if reason is None:
@@ -288,9 +282,8 @@ class Simulation:
                + (f"last good checkpoint kept: {kept}" if kept else "no checkpoint was written before"))
         logger.error("%s", msg)
         self.timeseries.close()
-        summary = self.summary(status="diverged", reason=reason)   # collective: every rank
-        if self.is_root:
-            write_json_atomic(self.out_dir / SUMMARY_NAME, summary)
+        self.write_summary("diverged", reason=reason)   # collective: every rank
+        self._finish_observers("diverged")
         raise DivergenceError(msg)
 
     # ------------------------------------------------------------------------------------ loop
@@ -298,7 +291,7 @@ class Simulation:
         """Advance to the end time / step count; returns the summary (also written to summary.json)."""
         out = self.output_cfg
         progress = Progress(end_time=self.time_cfg["end_time"], max_steps=self.time_cfg["steps"],
-                            start_t=self.state.t, start_step=self.state.step, period=self.time_cfg["period"],
+                            start_t=self.state.t, start_step=self.state.step, period=self.period,
                             enabled=self.is_root, mode=self.progress_mode, line_every=out["progress_every"])
         logger.info("case %s: %d x %d x %d = %d cells, Re = %g, %s", self.case.name, *self.grid.shape, self.cells,
                     self.case["flow"]["reynolds"],
@@ -322,8 +315,8 @@ class Simulation:
                     self.state.step += 1
                     self.state.t += dt
                 self.steps_this_run += 1
-                for hook in self.step_hooks:
-                    hook(self)
+                for obs in self.observers:
+                    obs.on_step(self, dt)
                 rate = self.stepper.convective_rate(self.state)   # reused by the next choose_dt
                 self._rate_cache = {(self.state.step, self.state.t): rate}
                 cfl = dt * rate
@@ -357,9 +350,8 @@ class Simulation:
         if out["checkpoint_final"]:
             self.write_checkpoint()
         self.timeseries.close()
-        summary = self.summary(status="completed")
-        if self.is_root:
-            write_json_atomic(self.out_dir / SUMMARY_NAME, summary)
+        self._finish_observers("completed")
+        summary = self.write_summary("completed")
         logger.info("done: %d steps in %.1f s (%.1f ns/cell/step), t = %.6g, KE = %.6g, max|div| = %.2e",
                     self.steps_this_run, self.wall_seconds, summary["ns_per_cell_step"], self.state.t,
                     summary["kinetic_energy"], summary["max_divergence"])
@@ -378,9 +370,8 @@ class Simulation:
         self.write_checkpoint()
         self.timeseries.close()
         name = _signal_name(signum)
-        summary = self.summary(status="interrupted", reason=f"stopped by {name}")
-        if self.is_root:
-            write_json_atomic(self.out_dir / SUMMARY_NAME, summary)
+        self._finish_observers("interrupted")
+        summary = self.write_summary("interrupted", reason=f"stopped by {name}")
         msg = (f"stopped by {name} at step {self.state.step}, t = {self.state.t:.6g}; checkpoint written to "
                f"{self.checkpoint_path}; continue with --restart")
         if self.is_root:   # the same on every rank
@@ -398,6 +389,25 @@ class Simulation:
         fill = getattr(self.boundary_conditions, "fill_velocity_halos", None)
         if fill is not None:
             fill(self.state, self.state.t)
+
+    def _finish_observers(self, status: str) -> None:
+        for obs in self.observers:
+            obs.on_finish(self, status)
+
+    def flush_records(self) -> None:
+        """Write the buffered rows of every record file (time series, forces)."""
+        self.timeseries.flush()
+        for obs in self.observers:
+            flush = getattr(obs, "flush", None)
+            if flush is not None:
+                flush()
+
+    def write_summary(self, status: str, reason: str | None = None) -> dict:
+        """summary.json (rank 0) with the observers' keys; returns it.  Collective."""
+        summary = self.summary(status, reason)
+        if self.is_root:
+            write_json_atomic(self.out_dir / SUMMARY_NAME, summary)
+        return summary
 
     def summary(self, status: str, reason: str | None = None) -> dict:
         steps, wall = self.steps_this_run, self.loop_wall_seconds()
@@ -419,7 +429,33 @@ class Simulation:
         }
         if reason is not None:
             out["reason"] = reason
+        for obs in self.observers:
+            obs.summary(self, out)
         return _finite_or_none(out)
+
+
+def case_observers(solver, out_dir) -> list:
+    """The observers every run of this case has: forces.h5 for its bodies (a wing's columns for the
+    flapping wing) and, for a flapping case, its period means, downwash plane and vortex snapshots."""
+    from .observers.body_forces import BodyForcesObserver, RigidBodyColumns
+
+    if not solver.bodies:
+        return []
+    span = solver.grid.z.length if solver.grid.is_2d else 1.0
+    providers = {}
+    wing_columns = None
+    for spec in solver.case["bodies"]["body"]:
+        if solver.flapping is not None and spec["name"] == solver.flapping.body_name:
+            from .flapping.recorder import WingColumns
+            wing_columns = providers[spec["name"]] = WingColumns(solver.flapping, spec["strips"])
+        else:
+            providers[spec["name"]] = RigidBodyColumns(spec["reference_velocity"], spec["reference_area"] * span,
+                                                       spec["strips"])
+    observers = [BodyForcesObserver(out_dir, providers)]
+    if wing_columns is not None:
+        from .flapping.observers import flapping_observers
+        observers += flapping_observers(solver, out_dir, wing_columns)
+    return observers
 
 
 def _signal_name(signum: int) -> str:

@@ -14,15 +14,10 @@ import traceback
 import numpy as np
 from mpi4py import MPI
 
-from ibm_solver.casefile.bodies import build_forcing
-from ibm_solver.casefile.flow import build_grid
+from ibm_solver.assembly import build_grid, build_solver
 from ibm_solver.casefile.loader import case_from_dict
 from ibm_solver.commands.bench import bench_case_dict
-from ibm_solver.ns.initial import set_initial_field
 from ibm_solver.ns.parallel import MPIDecomposition, SerialDecomposition
-from ibm_solver.simulation import build_boundary_conditions
-from ibm_solver.ns.state import FlowState
-from ibm_solver.ns.timestepper import TimeStepper
 
 COMM = MPI.COMM_WORLD
 TOL = 1e-12
@@ -45,13 +40,9 @@ def case_dict(two_d: bool) -> dict:
 
 
 def run(decomposition, case):
-    grid = decomposition.grid
-    bcs = build_boundary_conditions(decomposition, case["boundary"])
-    forcing = build_forcing(decomposition, case["bodies"])
-    stepper = TimeStepper(decomposition, bcs, case["flow"]["reynolds"], forcing=forcing)
-    state = FlowState.zeros(decomposition.local_grid)
-    set_initial_field(state, decomposition, case["initial"])
-    bcs.fill_velocity_halos(state, state.t)
+    solver = build_solver(case, decomposition=decomposition)
+    grid, stepper, state, forcing = solver.grid, solver.stepper, solver.state, solver.forcing
+    solver.boundary_conditions.fill_velocity_halos(state, state.t)
     for _ in range(STEPS):
         stepper.step(state, DT)
     arrays = {}

@@ -15,13 +15,15 @@ import numpy as np
 import pytest
 
 from ibm_solver.casefile import flow
-from ibm_solver.casefile.flow import build_grid
+from ibm_solver.assembly import build_grid
 from ibm_solver.casefile.loader import case_from_dict, load_case
 from ibm_solver.errors import CaseError, RunInterrupted
 from ibm_solver.flapping import check_envelope, flapping_setup, is_flapping_case
 from ibm_solver.flapping.coefficients import lift_drag, vertical_force_eq28
 from ibm_solver.flapping.recorder import compact_forces, period_means
-from ibm_solver.flapping.run import FlappingRun
+from ibm_solver.observers import StepCallback
+from ibm_solver.observers.body_forces import read_body_forces
+from ibm_solver.simulation import Simulation
 from ibm_solver.quasisteady.analysis import build_model, evaluate_case
 from ibm_solver.casefile.model import load_model_sections
 
@@ -122,10 +124,10 @@ def test_slab_plate_too_thin_for_the_grid_is_refused(tmp_path):
     raw["wing"]["thickness"] = 0.1            # delta = 0.15 in the fine box
     raw["bodies"]["body"][0]["plate_model"] = "slab"
     with pytest.raises(CaseError) as e:
-        FlappingRun(case_from_dict(raw, "x.toml"), tmp_path / "run", progress="none")
+        Simulation(case_from_dict(raw, "x.toml"), tmp_path / "run", progress="none")
     assert e.value.key == "bodies.wing.thickness"
     raw["bodies"]["body"][0]["plate_model"] = "sheet"    # a sheet has no thickness to resolve
-    FlappingRun(case_from_dict(raw, "x.toml"), tmp_path / "run2", progress="none")
+    Simulation(case_from_dict(raw, "x.toml"), tmp_path / "run2", progress="none")
 
 
 def test_reynolds_number_must_match_the_fluid():
@@ -182,10 +184,9 @@ def test_compact_forces_keeps_period_means_and_instant_columns(tmp_path):
             "phi": np.sin(t)}
     with h5py.File(tmp_path / "forces.h5", "w") as f:
         for k, v in cols.items():
-            f[k] = v
+            f[k if k in ("t", "step", "dt") else f"wing/{k}"] = v
     rows = compact_forces(tmp_path / "forces.h5", tmp_path / "compact.h5", period, max_rows=100)
-    with h5py.File(tmp_path / "compact.h5", "r") as f:
-        c = {k: f[k][...].astype(float) for k in f}
+    c = {k: v.astype(float) for k, v in read_body_forces(tmp_path / "compact.h5", "wing").items()}
     assert 95 <= rows <= 110 and c["t"].size == rows
     full = period_means(t, dt, {"C_L": cols["C_L"], "C_P": cols["C_P"]}, period)
     comp = period_means(c["t"], c["dt"], {"C_L": c["C_L"], "C_P": c["C_P"]}, period)
@@ -201,9 +202,8 @@ def test_compact_forces_keeps_period_means_and_instant_columns(tmp_path):
 def small_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("beetle") / "run"
     case = case_from_dict(small_raw(), "small.toml")
-    summary = FlappingRun(case, out, progress="none").run()
-    with h5py.File(out / "forces.h5", "r") as f:
-        forces = {k: f[k][...] for k in f}
+    summary = Simulation(case, out, progress="none").run()
+    forces = read_body_forces(out / "forces.h5", "wing")
     return case, out, summary, forces
 
 
@@ -274,19 +274,18 @@ def test_restart_matches_the_uninterrupted_run(small_run, tmp_path, stop):
     first = tmp_path / "r"
     if stop == "steps":
         raw["time"]["steps"] = 20             # stop (with a checkpoint) at step 20, same dt sequence
-        half = FlappingRun(case_from_dict(raw, "small.toml"), first, progress="none")
+        half = Simulation(case_from_dict(raw, "small.toml"), first, progress="none")
         half.run()
     else:                                     # Ctrl-C during step 20: the step finishes, then a checkpoint
-        half = FlappingRun(case_from_dict(raw, "small.toml"), first, progress="none")
-        half.simulation.step_hooks.insert(0, lambda sim: sim.state.step == 20 and os.kill(os.getpid(), signal.SIGINT))
+        sigint = StepCallback(lambda sim: sim.state.step == 20 and os.kill(os.getpid(), signal.SIGINT))
+        half = Simulation(case_from_dict(raw, "small.toml"), first, progress="none", observers=[sigint])
         with pytest.raises(RunInterrupted):
             half.run()
         stopped = json.loads((first / "summary.json").read_text())
         assert stopped["status"] == "interrupted" and stopped["final_step"] == 20 and "periods" in stopped
-    assert half.simulation.state.step == 20 and half.simulation.state.t < 4.0
-    FlappingRun(case_from_dict(small_raw(), "small.toml"), first, restart=True, progress="none").run()
-    with h5py.File(first / "forces.h5", "r") as f:
-        again = {k: f[k][...] for k in f}
+    assert half.state.step == 20 and half.state.t < 4.0
+    Simulation(case_from_dict(small_raw(), "small.toml"), first, restart=True, progress="none").run()
+    again = read_body_forces(first / "forces.h5", "wing")
     assert np.array_equal(again["t"], forces["t"])
     for k in ("Fx", "Fy", "Fz", "P", "C_L", "strip.02.D"):
         assert np.array_equal(again[k], forces[k]), k
@@ -339,7 +338,7 @@ def test_q_criterion_of_rotation_and_strain():
 
 def test_downwash_plane_means_cover_each_period_once():
     from types import SimpleNamespace
-    from ibm_solver.flapping.run import DownwashPlane
+    from ibm_solver.flapping.observers import DownwashPlane
     case = load_case(CASES / "beetle_case1_coarse.toml")
     grid = build_grid(case["grid"])
     plane = DownwashPlane(grid, period=1.0)

@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from ibm_solver.casefile import flow
-from ibm_solver.casefile.flow import build_grid
+from ibm_solver.assembly import build_grid
 from ibm_solver.casefile.loader import case_from_dict, load_case
 from ibm_solver.errors import CaseError
 

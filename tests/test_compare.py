@@ -48,9 +48,9 @@ def synthetic_run(directory: Path, periods: float, curves, scale: float = 1.0, s
     for i in range(strips):
         for q in ("Fx", "Fy", "Fz", "P", "L", "D"):
             cols[strip_column(i, q)] = np.zeros(n)
-    with h5py.File(directory / "forces.h5", "w") as f:
+    with h5py.File(directory / "forces.h5", "w") as f:   # shared columns at the root, the wing's in its group
         for k, v in cols.items():
-            f[k] = v
+            f[k if k in ("t", "step", "dt") else f"wing/{k}"] = v
     summary = {"status": "completed", "cells": 1000, "steps": n, "wall_s": 1.0, "grid_shape": [10, 10, 10],
                "reference": {"strips": strips}}
     (directory / "summary.json").write_text(json.dumps(summary))

@@ -2,6 +2,8 @@
 import math
 
 import numpy as np
+
+from ibm_solver.immersed.thin_plate import check_thickness
 import pytest
 
 from ibm_solver.errors import CaseError
@@ -242,14 +244,14 @@ def test_thin_plate_refused_and_thick_plate_accepted():
     g = grid_3d(20)          # spacing 0.1
     thin = Body("wing", Plate.rectangular(0.05, 0.6, -0.3, 0.3), FixedMotion(np.zeros(3), rotation_xyz((0, 30, 0))))
     with pytest.raises(CaseError) as e:
-        Kim2001Forcing(SerialDecomposition(g), [thin])
+        check_thickness(g, thin)
     assert e.value.key == "bodies.wing.thickness" and "0.05" in e.value.message and "0.1" in e.value.message
     thick = Body("wing", Plate.rectangular(0.12, 0.6, -0.3, 0.3), FixedMotion(np.zeros(3), rotation_xyz((0, 30, 0))))
-    Kim2001Forcing(SerialDecomposition(g), [thick])
+    check_thickness(g, thick)
     # a moving plate must resist any orientation: 0.09 < 0.1 is refused even if aligned now
     moving = Body("flap", Plate.rectangular(0.09, 0.6, -0.3, 0.3), SpinningMotion(np.zeros(3), np.zeros(3), [0, 1.0, 0]))
     with pytest.raises(CaseError, match="thickness"):
-        Kim2001Forcing(SerialDecomposition(g), [moving])
+        check_thickness(g, moving)
 
 
 def test_plate_never_leaks_a_grid_line():

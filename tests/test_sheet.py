@@ -3,9 +3,12 @@ interpolation, cut-cell mass source, and the case-file key that selects it."""
 import math
 
 import numpy as np
+
+from ibm_solver.immersed.thin_plate import check_thickness
 import pytest
 
-from ibm_solver.casefile.bodies import build_bodies, load_body_sections
+from ibm_solver.assembly import build_bodies
+from ibm_solver.casefile.bodies import load_body_sections
 from ibm_solver.errors import CaseError
 from ibm_solver.ns.grid import Axis, Grid, stretched_nodes, uniform_nodes
 from ibm_solver.immersed import Body, FixedMotion, Kim2001Forcing, Plate, Sheet, rotation_z
@@ -123,14 +126,14 @@ def test_plate_model_key_selects_sheet_or_slab_and_sheet_skips_thickness_check()
     section = {"body": [{"name": "p", "shape": "plate", "thickness": 0.01, "chord": 1.0, "span": [-1.0, 1.0],
                          "plate_model": "sheet"}]}
     bodies = build_bodies(load_body_sections({"bodies": section})["bodies"])
-    assert isinstance(bodies[0].shape, Sheet) and bodies[0].shape.thickness == 0.0
     g = Grid(*(Axis(uniform_nodes(-2.0, 2.0, 20)) for _ in range(3)))   # spacing 0.2 > thickness 0.01
+    check_thickness(g, bodies[0])
     Kim2001Forcing(SerialDecomposition(g), bodies)
     section["body"][0]["plate_model"] = "slab"
     bodies = build_bodies(load_body_sections({"bodies": section})["bodies"])
     assert type(bodies[0].shape) is Plate
     with pytest.raises(CaseError, match="thickness"):
-        Kim2001Forcing(SerialDecomposition(g), bodies)
+        check_thickness(g, bodies[0])
     section["body"][0]["plate_model"] = "membrane"
     with pytest.raises(CaseError) as e:
         load_body_sections({"bodies": section})

@@ -12,6 +12,7 @@ import h5py
 import numpy as np
 import pytest
 
+from ibm_solver.observers import StepCallback
 from ibm_solver.casefile.loader import case_from_dict
 from ibm_solver.errors import DivergenceError, RunInterrupted
 from ibm_solver.io.timeseries import read_timeseries
@@ -96,7 +97,7 @@ def test_nan_guard_keeps_last_good_checkpoint(tmp_path):
         if s.state.step == 12:
             s.state.u[3, 4, 1] = np.nan
 
-    sim.step_hooks.append(poison)
+    sim.observers.append(StepCallback(poison))
     with pytest.raises(DivergenceError, match="NaN"):
         sim.run()
     arrays, attrs = checkpoint_arrays(tmp_path / "checkpoint.h5")
@@ -184,7 +185,7 @@ def test_stop_signal_checkpoints_after_the_step_and_restarts_exactly(tmp_path, s
         if s.state.step == 7:
             os.kill(os.getpid(), signum)   # the handler only sets a flag: the step finishes
 
-    sim.step_hooks.append(send)
+    sim.observers.append(StepCallback(send))
     with pytest.raises(RunInterrupted) as info:
         sim.run()
     assert info.value.signum == signum

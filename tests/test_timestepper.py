@@ -11,7 +11,8 @@ from ibm_solver.ns.boundary import BoundaryConditions, Symmetry, Wall
 from ibm_solver.ns.body_hook import NoBodies
 from ibm_solver.ns.parallel import SerialDecomposition
 from ibm_solver.ns.state import FlowState
-from ibm_solver.ns.timestepper import RK3_COEFFICIENTS, STAGES, TimeStepper
+from ibm_solver.ns.rk3 import RK3_COEFFICIENTS
+from ibm_solver.ns.timestepper import STAGES, TimeStepper
 
 pytestmark = pytest.mark.usefixtures("single_thread")
 

@@ -6,27 +6,23 @@ Each script calls :func:`run_case` and then writes its figure and table under
 from __future__ import annotations
 
 import argparse
+import copy
 import csv
 import json
 import logging
 import math
 import os
 import sys
-import time
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from ibm_solver.casefile.bodies import build_bodies, build_forcing
-from ibm_solver.casefile.flow import build_grid
+from ibm_solver.assembly import build_grid
 from ibm_solver.casefile.loader import case_from_dict
 from ibm_solver.immersed.control_volume import force_coefficient
-from ibm_solver.immersed import Kim2001Forcing
-from ibm_solver.ns.parallel import SerialDecomposition
-from ibm_solver.simulation import build_boundary_conditions
-from ibm_solver.ns.state import FlowState
-from ibm_solver.ns.timestepper import TimeStepper
+from ibm_solver.observers import Observer, StepCallback
+from ibm_solver.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parent
 logger = logging.getLogger("validation")
@@ -79,40 +75,63 @@ def load(name: str, delta: float | None = None, end_time: float | None = None, c
     return case_from_dict(raw, f"{name}.toml")
 
 
-def run_case(case, max_velocity: float = 1.0, every=None, initial=None, on_step=None, bodies=None):
-    """Run the case with its bodies; returns (forcing, stepper, state, grid, wall seconds per step).
+def fixed_step_case(case, max_velocity: float = 1.0):
+    """The case with a fixed dt = cfl * min spacing / max_velocity in place of its adaptive step, so that
+    the force records are equally spaced; returns (case, dt)."""
+    raw = copy.deepcopy(dict(case.raw))
+    grid = build_grid(case["grid"])
+    dt = case["time"]["cfl"] * grid.min_spacing() / max_velocity
+    raw["time"] = {"end_time": case["time"]["end_time"], "dt": dt}
+    return case_from_dict(raw, case.source), dt
+
+
+class _Initial(Observer):
+    """Changes the initial field of a fresh run before its first step."""
+
+    def __init__(self, fn):
+        self.fn = fn
+
+    def on_start(self, sim) -> None:
+        if sim.restarted_from is None:
+            self.fn(sim.state, sim.grid)
+
+
+class _Progress(Observer):
+    """A log line every ``every`` steps: the first body's force and max|div u|."""
+
+    def __init__(self, every: int):
+        self.every = every
+
+    def on_step(self, sim, dt: float) -> None:
+        if (sim.state.step - 1) % self.every == 0:
+            rec = sim.solver.forcing.forces.last_records[0]
+            logger.info("t = %.3f  F = %s  div = %.2e", sim.state.t, np.round(rec.force, 4),
+                        sim.stepper.max_divergence(sim.state))
+
+
+def run_case(case, max_velocity: float = 1.0, every=None, initial=None, on_step=None, bodies=None, out_dir=None):
+    """Run the case with its bodies through the run path of ``ibm-solver run`` (:class:`Simulation`, the
+    same seam and observers), with a fixed dt (:func:`fixed_step_case`); outputs in ``out_dir`` (default
+    runs/validation/<case name>, beside the repository's other runs).
+    Returns (forcing, stepper, state, grid, wall seconds per step).
     ``bodies``: optional function of the case's Body list returning the bodies to use (e.g. a motion
     that [bodies] cannot express).
-    dt = cfl * min spacing / max_velocity (fixed, so that the RK3 force records are equally spaced).
     ``initial(state, grid)``: optional change of the initial field (before the first step);
     ``on_step(state, forcing, grid)``: optional call after every step (diagnostics)."""
-    grid = build_grid(case["grid"])
-    dec = SerialDecomposition(grid)
-    bc = build_boundary_conditions(dec, case["boundary"])
-    if bodies is None:
-        forcing = build_forcing(dec, case["bodies"])
-    else:
-        sec = case["bodies"]
-        forcing = Kim2001Forcing(dec, bodies(build_bodies(sec)), band=sec["band"], max_fraction=sec["max_fraction"])
-    ts = TimeStepper(dec, bc, case["flow"]["reynolds"], forcing=forcing)
-    st = FlowState.zeros(grid)
+    case, dt = fixed_step_case(case, max_velocity)
+    out_dir = Path(out_dir) if out_dir is not None else ROOT.parent / "runs" / "validation" / case.name
+    observers = []
     if initial is not None:
-        initial(st, grid)
-    bc.fill_velocity_halos(st, 0.0)
-    dt = case["time"]["cfl"] * grid.min_spacing() / max_velocity
-    end = case["time"]["end_time"]
-    steps = int(math.ceil(end / dt - 1e-9))
-    logger.info("%s: grid %s (%d cells), dt %.4g, %d steps", case.name, grid.shape, grid.cells, dt, steps)
-    t0 = time.perf_counter()
-    for n in range(steps):
-        ts.step(st, dt)
-        if on_step is not None:
-            on_step(st, forcing, grid)
-        if every and n % every == 0:
-            rec = forcing.forces.history[forcing.bodies[0].name][-1]
-            logger.info("t = %.3f  F = %s  div = %.2e", st.t, np.round(rec.force, 4), ts.max_divergence(st))
-    wall = (time.perf_counter() - t0) / max(steps, 1)
-    return forcing, ts, st, grid, wall
+        observers.append(_Initial(initial))
+    if on_step is not None:
+        observers.append(StepCallback(lambda sim: on_step(sim.state, sim.solver.forcing, sim.grid)))
+    if every:
+        observers.append(_Progress(every))
+    sim = Simulation(case, out_dir, progress="none", observers=observers, body_transform=bodies)
+    logger.info("%s: grid %s (%d cells), dt %.4g -> %s", case.name, sim.grid.shape, sim.grid.cells, dt, out_dir)
+    sim.run()
+    wall = sim.wall_seconds / max(sim.steps_this_run, 1)
+    return sim.solver.forcing, sim.stepper, sim.state, sim.grid, wall
 
 
 def coefficients(forcing, case, grid, body_index: int = 0):

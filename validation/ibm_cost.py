@@ -10,27 +10,20 @@ import time
 import numpy as np
 
 import ibm_common as common
-from ibm_solver.casefile.bodies import build_forcing
-from ibm_solver.casefile.flow import build_grid
+from ibm_solver.assembly import build_grid, build_solver
+from ibm_solver.casefile.loader import case_from_dict
 from ibm_solver.ns.parallel import SerialDecomposition
-from ibm_solver.simulation import build_boundary_conditions
-from ibm_solver.ns.state import FlowState
-from ibm_solver.ns.timestepper import TimeStepper
 
 
 def time_variant(case, variant: str, steps: int, warm: int) -> dict:
-    grid = build_grid(case["grid"])
-    dec = SerialDecomposition(grid)
-    bc = build_boundary_conditions(dec, case["boundary"])
-    forcing = None
-    if variant != "no body":
-        bodies = copy.deepcopy(case["bodies"])
-        if variant == "fixed body":
-            bodies["body"][0]["motion"] = "fixed"
-        forcing = build_forcing(dec, bodies)
-    ts = TimeStepper(dec, bc, case["flow"]["reynolds"], forcing=forcing)
-    st = FlowState.zeros(grid)
-    bc.fill_velocity_halos(st, 0.0)
+    raw = copy.deepcopy(dict(case.raw))
+    if variant == "no body":
+        raw.pop("bodies")
+    elif variant == "fixed body":
+        raw["bodies"]["body"][0]["motion"] = "fixed"
+    solver = build_solver(case_from_dict(raw, case.source), decomposition=SerialDecomposition(build_grid(case["grid"])))
+    grid, ts, st = solver.grid, solver.stepper, solver.state
+    solver.boundary_conditions.fill_velocity_halos(st, 0.0)
     dt = case["time"]["cfl"] * grid.min_spacing()
     for _ in range(warm):
         ts.step(st, dt)

@@ -29,9 +29,9 @@ strips = 0                        # number of equal spanwise strips (plates) for
 reference_area = 1.0              # coefficients C = 2 F / (U^2 A)
 reference_velocity = 1.0
 ```
-A "wing" body takes its plate (planform and thickness) from the run's wing object and its motion
-from the run's kinematics (both from H3's ``wing.py`` / ``kinematics.py``), passed to
-:func:`build_bodies`.
+A "wing" body takes its plate (planform and thickness) from the case's [wing] and its motion from
+[kinematics] (``wing.py`` / ``kinematics.py``); :func:`ibm_solver.assembly.build_bodies` makes the
+Body objects.
 """
 from __future__ import annotations
 
@@ -113,55 +113,3 @@ def load_body_sections(case: Mapping[str, Any]) -> dict:
         raise CaseError("bodies.body", "at least one [[bodies.body]] table is required")
     sec["body"] = bodies
     return {"bodies": sec}
-
-
-def build_bodies(section: Mapping[str, Any], wing=None, kinematics=None) -> list:
-    """Body objects for a validated [bodies] section (``wing``, ``kinematics``: for 'wing' bodies)."""
-    from ..immersed import (Body, Box, ConstantVelocity, Cylinder, FixedMotion, ImpulsiveStart,
-                            Plate, Sheet, SinusoidalTranslation, Sphere, rotation_xyz)
-
-    out = []
-    for b in section["body"]:
-        R = rotation_xyz(b["rotation_deg"])
-        x0 = np.asarray(b["centre"], float)
-        shape_name = b["shape"]
-        plate_class = Sheet if b["plate_model"] == "sheet" else Plate
-        if shape_name == "cylinder":
-            shape = Cylinder(b["radius"], None if b["length"] == 0 else b["length"])
-        elif shape_name == "sphere":
-            shape = Sphere(b["radius"])
-        elif shape_name == "box":
-            shape = Box(tuple(float(h) for h in b["half_size"]))
-        elif shape_name == "plate":
-            shape = plate_class.rectangular(b["thickness"], b["chord"], b["span"][0], b["span"][1])
-        else:
-            if wing is None or kinematics is None:
-                raise CaseError(f"bodies.{b['name']}.shape", "a 'wing' body needs the case's wing and kinematics")
-            shape = plate_class.from_wing(wing)
-        kind = b["motion"]
-        if kind == "fixed":
-            motion = FixedMotion(x0, R)
-        elif kind == "constant_velocity":
-            motion = ConstantVelocity(x0, np.asarray(b["velocity"], float), R)
-        elif kind == "sinusoidal":
-            motion = SinusoidalTranslation(x0, b["amplitude"], b["frequency"], np.asarray(b["direction"], float), R)
-        elif kind == "impulsive":
-            motion = ImpulsiveStart(x0, np.asarray(b["velocity"], float), b["start_time"], R)
-        else:
-            motion = kinematics
-        edges = None
-        if b["strips"] > 0:
-            lo, hi = shape.bounds()
-            if not (np.isfinite(lo[2]) and np.isfinite(hi[2])):
-                raise CaseError(f"bodies.{b['name']}.strips", "spanwise strips need a body of finite span")
-            edges = np.linspace(lo[2], hi[2], b["strips"] + 1)
-        out.append(Body(b["name"], shape, motion, np.asarray(b["torque_point"], float), edges))
-    return out
-
-
-def build_forcing(decomposition, section: Mapping[str, Any], wing=None, kinematics=None, t0: float = 0.0):
-    """The Kim2001Forcing of a validated [bodies] section."""
-    from ..immersed import Kim2001Forcing
-
-    return Kim2001Forcing(decomposition, build_bodies(section, wing, kinematics), band=section["band"],
-                          max_fraction=section["max_fraction"], t0=t0)

@@ -2,7 +2,7 @@
 
 Every key is documented in ``docs/case_files.md``.  All quantities are non-dimensional (case units).
 The validated sections are plain dicts (JSON-serialisable, so that the case fingerprint can hash them);
-:func:`build_grid` turns the validated [grid] into a :class:`~ibm_solver.ns.grid.Grid`.
+:func:`ibm_solver.assembly.build_grid` turns the validated [grid] into a :class:`~ibm_solver.ns.grid.Grid`.
 """
 from __future__ import annotations
 
@@ -11,13 +11,13 @@ import os
 from typing import Any, Mapping
 
 from ..errors import CaseError
-from ..ns.grid import Axis, Grid, stretched_nodes, uniform_nodes
+from ..ns.boundary import FACES, KINDS, ConvectiveOutflow, Inflow, Periodic, Symmetry, Wall, face_name
+from ..ns.grid import stretched_nodes, uniform_nodes
 from .schema import REQUIRED, Spec, check_table, check_value, require_section
 
 logger = logging.getLogger(__name__)
 
 FLOW_SECTIONS = ("grid", "flow", "boundary", "time", "initial", "output")
-FACES = ("x_low", "x_high", "y_low", "y_high", "z_low", "z_high")
 AXES = ("x", "y", "z")
 CFL_LIMIT = 1.7
 
@@ -125,15 +125,6 @@ def axis_nodes(spec: Mapping[str, Any]):
     return [0.0, spec["width"]], True  # "2d"
 
 
-def build_grid(grid_section: Mapping[str, Any]) -> Grid:
-    """The :class:`Grid` described by a validated [grid] section."""
-    axes = []
-    for name in AXES:
-        nodes, periodic = axis_nodes(grid_section[name])
-        axes.append(Axis(nodes, periodic=periodic))
-    return Grid(*axes)
-
-
 def available_memory_bytes() -> int:
     """Memory the OS can give this process now: MemAvailable from /proc/meminfo, else free physical pages."""
     try:
@@ -188,22 +179,25 @@ FLOW_SPECS = {
 
 # ------------------------------------------------------------------------------------------ [boundary]
 _VELOCITY = Spec(list, [0.0, 0.0, 0.0], lo=-1e6, hi=1e6, length=3)
+# the keys of each kind of :data:`ibm_solver.ns.boundary.KINDS` besides "kind": its constructor arguments
 BOUNDARY_SPECS = {
-    "wall": {"kind": Spec(str), "velocity": _VELOCITY},
-    "symmetry": {"kind": Spec(str)},
-    "periodic": {"kind": Spec(str)},
-    "inflow": {"kind": Spec(str), "velocity": Spec(list, REQUIRED, lo=-1e6, hi=1e6, length=3,
-                                                   doc="prescribed velocity [u, v, w]")},
-    "convective_outflow": {"kind": Spec(str), "speed": Spec(float, None, lo=0.0, lo_open=True, hi=1e6,
-                                                            doc="convection speed U_c (default: mean outflow)")},
+    Wall.kind: {"kind": Spec(str), "velocity": _VELOCITY},
+    Symmetry.kind: {"kind": Spec(str)},
+    Periodic.kind: {"kind": Spec(str)},
+    Inflow.kind: {"kind": Spec(str), "velocity": Spec(list, REQUIRED, lo=-1e6, hi=1e6, length=3,
+                                                      doc="prescribed velocity [u, v, w]")},
+    ConvectiveOutflow.kind: {"kind": Spec(str), "speed": Spec(float, None, lo=0.0, lo_open=True, hi=1e6,
+                                                              doc="convection speed U_c (default: mean outflow)")},
 }
-BOUNDARY_KINDS = tuple(BOUNDARY_SPECS)
+BOUNDARY_KINDS = tuple(KINDS)
 
 
 def check_boundary(table, grid: Mapping[str, Any]) -> dict:
     """Validate [boundary] against the periodicity of the validated grid; fill defaults.
 
-    A face left out is ``periodic`` on a periodic axis and a ``wall`` at rest otherwise.
+    A face left out is ``periodic`` on a periodic axis and a ``wall`` at rest otherwise.  These are all
+    the checks of the boundary conditions: the solver (:class:`~ibm_solver.ns.boundary.BoundaryConditions`)
+    takes the validated section as it is.
     """
     table = {} if table is None else table
     if not isinstance(table, Mapping):
@@ -212,12 +206,12 @@ def check_boundary(table, grid: Mapping[str, Any]) -> dict:
     if unknown:
         raise CaseError(f"boundary.{unknown[0]}", "unknown key; allowed keys: " + ", ".join(FACES))
     out = {}
-    for face in FACES:
+    for axis, side in ((a, s) for a in range(3) for s in range(2)):
+        face = face_name(axis, side)
         key = f"boundary.{face}"
-        axis = AXES.index(face[0])
         periodic = axis_nodes(grid[AXES[axis]])[1]
         if face not in table:
-            out[face] = {"kind": "periodic"} if periodic else {"kind": "wall", "velocity": [0.0, 0.0, 0.0]}
+            out[face] = {"kind": Periodic.kind} if periodic else {"kind": Wall.kind, "velocity": [0.0, 0.0, 0.0]}
             continue
         t = table[face]
         if not isinstance(t, Mapping):
@@ -227,15 +221,15 @@ def check_boundary(table, grid: Mapping[str, Any]) -> dict:
                             + ", ".join(repr(k) for k in BOUNDARY_KINDS))
         kind = check_value(f"{key}.kind", t["kind"], Spec(str, choices=BOUNDARY_KINDS))
         spec = check_table(key, t, BOUNDARY_SPECS[kind])
-        if periodic and kind != "periodic":
-            raise CaseError(f"{key}.kind", f"grid.{AXES[axis]} is periodic, so this face must be 'periodic' "
-                            f"(or left out), got {kind!r}")
-        if not periodic and kind == "periodic":
-            raise CaseError(f"{key}.kind", f"'periodic' needs grid.{AXES[axis]}.periodic = true")
-        if kind == "wall" and spec["velocity"][axis] != 0.0:
+        if periodic and not KINDS[kind].periodic:
+            raise CaseError(f"{key}.kind", f"grid.{AXES[axis]} is periodic, so this face must be "
+                            f"{Periodic.kind!r} (or left out), got {kind!r}")
+        if not periodic and KINDS[kind].periodic:
+            raise CaseError(f"{key}.kind", f"{kind!r} needs grid.{AXES[axis]}.periodic = true")
+        if kind == Wall.kind and spec["velocity"][axis] != 0.0:
             raise CaseError(f"{key}.velocity", f"a wall moves tangentially only: component {axis} (normal to "
                             f"the face) must be 0, got {spec['velocity'][axis]!r}")
-        if kind in ("wall", "inflow"):
+        if "velocity" in spec:
             spec["velocity"] = [float(c) for c in spec["velocity"]]
         out[face] = spec
     return out

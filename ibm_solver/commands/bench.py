@@ -106,25 +106,12 @@ def bench_case_dict(cells: int, plate: bool = False) -> dict:
 
 
 def _build(case):
-    from ..casefile.flow import build_grid
-    from ..ns.initial import set_initial_field
-    from ..ns.parallel import make_decomposition
-    from ..simulation import build_boundary_conditions
-    from ..ns.state import FlowState
-    from ..ns.timestepper import TimeStepper
+    """The solver of a bench case (the run path's seam), its halos filled: (grid, stepper, state)."""
+    from ..assembly import build_solver
 
-    grid = build_grid(case["grid"])
-    dec = make_decomposition(grid)   # MPIDecomposition under mpiexec -n P > 1
-    bcs = build_boundary_conditions(dec, case["boundary"])
-    forcing = None
-    if case.get("bodies"):
-        from ..casefile.bodies import build_forcing
-        forcing = build_forcing(dec, case["bodies"])
-    stepper = TimeStepper(dec, bcs, case["flow"]["reynolds"], forcing=forcing)
-    state = FlowState.zeros(dec.local_grid)
-    set_initial_field(state, dec, case["initial"])
-    bcs.fill_velocity_halos(state, state.t)
-    return grid, stepper, state
+    solver = build_solver(case)
+    solver.boundary_conditions.fill_velocity_halos(solver.state, solver.state.t)
+    return solver.grid, solver.stepper, solver.state
 
 
 def _peak_rss_bytes() -> int:

@@ -60,11 +60,5 @@ def run(args) -> int:
         out_dir.mkdir(parents=True, exist_ok=True)
     setup_logging(rank=rank, size=size, level=log_level(args), log_file=out_dir / "run.log" if rank == 0 else None)
     logger.info("case %s (%s) -> %s%s", case.name, path, out_dir, f" on {size} MPI ranks" if size > 1 else "")
-    from ..flapping import is_flapping_case
-    if is_flapping_case(case):  # a [wing] case with a 'wing' body: forces, periods (ibm_solver/flapping)
-        from ..flapping.run import run_flapping
-        run_flapping(case, out_dir, restart=args.restart, progress=args.progress, dims=dims)
-        return 0
-    sim = Simulation(case, out_dir, restart=args.restart, progress=args.progress, dims=dims)
-    sim.run()
+    Simulation(case, out_dir, restart=args.restart, progress=args.progress, dims=dims).run()
     return 0

@@ -19,8 +19,9 @@ from ..casefile.model import load_model_sections
 from ..errors import CaseError
 from ..quasisteady.analysis import analyse, build_model, evaluate_case, sectional_means
 from .coefficients import sectional_coefficients
-from .recorder import FORCES_NAME, STRIP_QUANTITIES, period_means, strip_column
-from .run import DOWNWASH_NAME, pair_values
+from ..observers.body_forces import FORCES_NAME, read_body_forces, strip_column
+from .recorder import STRIP_QUANTITIES, period_means
+from .observers import DOWNWASH_NAME, pair_values
 from .setup import flapping_setup
 
 logger = logging.getLogger(__name__)
@@ -91,10 +92,10 @@ def load_run(run_dir, case_path=None) -> RunData:
     path = run_dir / FORCES_NAME
     if not path.exists():
         raise CaseError(str(run_dir), f"no {FORCES_NAME}: not a flapping run directory (or nothing written yet)")
-    with h5py.File(path, "r") as f:
-        forces = {k: f[k][...] for k in f if isinstance(f[k], h5py.Dataset)}
-    n = min(v.shape[0] for v in forces.values()) if forces else 0
-    forces = {k: v[:n] for k, v in forces.items()}
+    try:
+        forces = read_body_forces(path, setup.body_name)
+    except KeyError as e:
+        raise CaseError(str(path), str(e.args[0])) from None
     ok = np.isfinite(forces.get("C_L", np.zeros(0)))
     forces = {k: v[ok] for k, v in forces.items()}
     downwash = {}

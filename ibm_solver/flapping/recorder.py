@@ -1,11 +1,8 @@
-"""Per-step force output ``forces.h5`` and per-period means of a flapping run.
+"""The wing's columns of ``forces.h5`` and its per-period means.
 
-:class:`ForceRecorder` listens to the control-volume force accumulator (``forces.ControlVolumeForces``):
-each finished step gives one record per body, the force averaged over the step [t - dt, t].  For the
-wing it writes one row of ``forces.h5`` (a :class:`~ibm_solver.io.timeseries.TimeSeriesWriter` file,
-so a restart drops the rows after the checkpoint) with
+:class:`WingColumns` is the wing body's :class:`~ibm_solver.observers.body_forces.BodyColumns`: each
+step's record (the force averaged over the step [t - dt, t]) gives, in the group ``<wing body>/``,
 
-  t, step, dt                 end time of the step, step number, step length (CFD units)
   Fx Fy Fz, Tx Ty Tz, P       inertial force, torque about the shoulder, aerodynamic power (rho = U = c_mean = 1)
   L, D, F_Y, F_Y_eq28         lift, drag (spec 5.9), inertial vertical force, Part II (2.8) form
   C_L C_D C_FY C_P            2 F / AR, 2 P / AR (one wing)
@@ -19,9 +16,10 @@ so a restart drops the rows after the checkpoint) with
   phi eta dphi                the kinematics at t (rad, rad per CFD time unit)
   strip.NN.{Fx,Fy,Fz,P,L,D}   the same per spanwise strip NN (equal strips of the body's span)
 
-Kinematic angles are taken at the step's end time t (the record is a step average; the mismatch is
-O(dt) in phase).  :meth:`ForceRecorder.period_means` gives exact time averages of the step records over
-whole periods (a step straddling a period end is split by its time fraction).
+next to the shared t, step, dt at the file's root.  Kinematic angles are taken at the step's end time t
+(the record is a step average; the mismatch is O(dt) in phase).  :func:`period_means` gives exact time
+averages of the step records over whole periods (a step straddling a period end is split by its time
+fraction).
 """
 from __future__ import annotations
 
@@ -31,15 +29,13 @@ import math
 import h5py
 import numpy as np
 
-from ..io.timeseries import TimeSeriesWriter
 from ..kinematics import Kinematics
+from ..observers.body_forces import strip_column
 from .coefficients import force_coefficient, lift_drag, power_coefficient, vertical_force_eq28
 
 logger = logging.getLogger(__name__)
 
-FORCES_NAME = "forces.h5"
-MAIN_COLUMNS = {
-    "t": "end time of the step (c_mean / U)", "step": "step number", "dt": "step length (c_mean / U)",
+WING_COLUMNS = {
     "Fx": "inertial force on the wing, X (rho U^2 c_mean^2)", "Fy": "inertial force, Y (up)",
     "Fz": "inertial force, Z (span)",
     "Tx": "torque about the shoulder, X (rho U^2 c_mean^3)", "Ty": "torque, Y", "Tz": "torque, Z",
@@ -62,56 +58,33 @@ STRIP_QUANTITIES = ("Fx", "Fy", "Fz", "P", "L", "D")
 PERIOD_KEYS = ("C_L", "C_D", "C_FY", "C_P")
 
 
-def strip_column(i: int, q: str) -> str:
-    return f"strip.{i:02d}.{q}"
-
-
-class ForceRecorder:
-    """Writes ``forces.h5`` for the wing body and keeps the series needed for period means.
+class WingColumns:
+    """The wing's forces.h5 columns (see module doc), and the series its period means need.
 
     setup        FlappingSetup (wing, kinematics, scales, period)
-    path         forces.h5
     n_strips     number of spanwise strips of the wing body (0: none)
-    restart_step checkpoint step on restart (rows after it are dropped and the rest read back), else None
-    decomposition  under MPI: rank 0 writes the file and reads it back on restart (broadcast); every
-                 rank keeps the series (the records are global sums, the same on every rank)
     """
 
-    def __init__(self, setup, path, n_strips: int, restart_step: int | None = None, t0: float = 0.0,
-                 decomposition=None):
+    def __init__(self, setup, n_strips: int):
         self.setup = setup
         self.n_strips = n_strips
-        cols = dict(MAIN_COLUMNS)
-        for i in range(n_strips):
+        self.series = {k: [] for k in ("t", "dt") + PERIOD_KEYS}
+
+    def columns(self) -> dict[str, str]:
+        cols = dict(WING_COLUMNS)
+        for i in range(self.n_strips):
             for q in STRIP_QUANTITIES:
-                cols[strip_column(i, q)] = f"strip {i}: {MAIN_COLUMNS.get(q, q)}"
-        root = decomposition is None or decomposition.is_root
-        self.writer = TimeSeriesWriter(path, cols, restart_step=restart_step, flush_rows=200, flush_seconds=30.0,
-                                       enabled=root)
-        self.t_last = t0
-        self._series = {k: [] for k in ("t", "dt") + PERIOD_KEYS}
-        if restart_step is not None:
-            if root:
-                self.writer.flush()
-                with h5py.File(path, "r") as f:
-                    for k in self._series:
-                        self._series[k] = list(f[k][...]) if k in f else []
-            if decomposition is not None and decomposition.size > 1:
-                self._series = decomposition.bcast(self._series)
-            if self._series["t"]:
-                self.t_last = float(self._series["t"][-1])
+                cols[strip_column(i, q)] = f"strip {i}: {WING_COLUMNS.get(q, q)}"
+        return cols
 
-    # -- listener of ControlVolumeForces ---------------------------------------------------------
-    def __call__(self, records) -> None:
-        rec = next(r for r in records if r.body == self.setup.body_name)
-        self.write(rec)
+    def restore(self, data: dict) -> None:
+        """The series read back from forces.h5 on a restart (rows up to the checkpoint)."""
+        self.series = {k: list(data[k]) if k in data else [] for k in self.series}
 
-    def write(self, rec) -> dict:
+    def row(self, rec, dt: float) -> dict[str, float]:
         s = self.setup
         kin = s.kinematics_cfd
         t = float(rec.t)
-        dt = t - self.t_last
-        self.t_last = t
         a = kin.dimensional.sample(t * kin.time_unit)
         phi, eta, dphi = float(a.phi), float(a.eta), float(a.dphi) * kin.time_unit
         Q = kin.pose(t)[0]
@@ -123,7 +96,7 @@ class ForceRecorder:
         p_sweep = -float(omega[0] * tw[0] + omega[1] * tw[1])
         p_pitch = -float(omega[2] * tw[2])
         lift, drag = lift_drag(fw, eta, dphi)
-        row = {"t": t, "step": int(rec.step), "dt": dt, "phi": phi, "eta": eta, "dphi": dphi,
+        row = {"phi": phi, "eta": eta, "dphi": dphi,
                "Fx": rec.force[0], "Fy": rec.force[1], "Fz": rec.force[2],
                "Tx": rec.torque[0], "Ty": rec.torque[1], "Tz": rec.torque[2], "P": rec.power,
                "L": float(lift), "D": float(drag), "F_Y": rec.force[1],
@@ -141,23 +114,25 @@ class ForceRecorder:
             for i in range(self.n_strips):
                 for q, v in zip(STRIP_QUANTITIES, (*rec.strips[i], rec.strip_power[i], sl[i], sd[i])):
                     row[strip_column(i, q)] = float(v)
-        self.writer.append(**{k: (float(v) if k != "step" else v) for k, v in row.items()})
-        for k in self._series:
-            self._series[k].append(row[k])
+        row = {k: float(v) for k, v in row.items()}
+        self.series["t"].append(t)
+        self.series["dt"].append(dt)
+        for k in PERIOD_KEYS:
+            self.series[k].append(row[k])
         return row
 
-    def close(self) -> None:
-        self.writer.close()
-
     # -- period means ------------------------------------------------------------------------------
-    def completed_periods(self, t: float | None = None) -> int:
-        t = self.t_last if t is None else t
-        return int(math.floor(t / self.setup.period + 1e-9))
+    @property
+    def t_last(self) -> float:
+        return float(self.series["t"][-1]) if self.series["t"] else 0.0
+
+    def completed_periods(self) -> int:
+        return int(math.floor(self.t_last / self.setup.period + 1e-9))
 
     def period_means(self) -> list[dict]:
         """One dict per completed period: index (1-based) and the time means of PERIOD_KEYS."""
-        return period_means(np.asarray(self._series["t"]), np.asarray(self._series["dt"]),
-                            {k: np.asarray(self._series[k]) for k in PERIOD_KEYS}, self.setup.period)
+        return period_means(np.asarray(self.series["t"]), np.asarray(self.series["dt"]),
+                            {k: np.asarray(self.series[k]) for k in PERIOD_KEYS}, self.setup.period)
 
 
 def period_means(t, dt, values: dict, period: float) -> list[dict]:
@@ -186,7 +161,7 @@ INSTANT_COLUMNS = ("t", "step", "phi", "eta", "dphi")   # values at the record's
 
 
 def compact_forces(src, dst, period: float, max_rows: int = 2000) -> int:
-    """Write ``dst``: ``src`` (a forces.h5) with consecutive step records merged into blocks of equal
+    """Write ``dst``: ``src`` (a forces.h5, every body's group) with consecutive step records merged into blocks of equal
     count, so that it has at most about ``max_rows`` rows, stored as float32 (``step`` as int64).
 
     A block covers the union of its records: ``dt`` is their sum, every step-mean column the dt-weighted
@@ -195,8 +170,10 @@ def compact_forces(src, dst, period: float, max_rows: int = 2000) -> int:
     round-off.  Returns the number of rows written (atomically)."""
     from ..io.atomic import atomic_output
 
+    from ..io.timeseries import dataset_names
+
     with h5py.File(src, "r", locking=False) as f:
-        cols = {k: f[k][...] for k in f if isinstance(f[k], h5py.Dataset)}
+        cols = {k: f[k][...] for k in dataset_names(f)}
         attrs = {k: f[k].attrs.get("description", "") for k in cols}
     n = min(v.shape[0] for v in cols.values())
     cols = {k: v[:n] for k, v in cols.items()}
@@ -217,7 +194,7 @@ def compact_forces(src, dst, period: float, max_rows: int = 2000) -> int:
     span = np.add.reduceat(dt, starts)
     out = {}
     for key, v in cols.items():
-        if key in INSTANT_COLUMNS:
+        if key.rsplit("/", 1)[-1] in INSTANT_COLUMNS:
             out[key] = v[ends]
         elif key == "dt":
             out[key] = span

@@ -42,6 +42,7 @@ class FlappingSetup:
     wing_cfd, kinematics_cfd  the same wing and motion in units of c_mean and c_mean / U
     period                    one flapping period in CFD time units (T' U / c_mean)
     body_name                 the [bodies] entry that is the wing
+    envelope                  (lo, hi) inertial bounding box of the wing over one period (CFD units)
     """
 
     wing: Wing
@@ -51,6 +52,7 @@ class FlappingSetup:
     kinematics_cfd: object
     period: float
     body_name: str
+    envelope: tuple | None = None   # (lo, hi): the swept envelope, set by check_envelope
 
     @property
     def c_mean(self) -> float:
@@ -127,6 +129,7 @@ def check_envelope(setup: FlappingSetup, grid_section, margin: float = ENVELOPE_
     """CaseError if the swept wing leaves a stretched axis's fine box (less ``margin``) or reaches the
     lower z face (the symmetry plane).  Returns the envelope (lo, hi)."""
     lo, hi = swept_envelope(setup)
+    setup.envelope = (lo, hi)
     for a, name in enumerate("xyz"):
         spec = grid_section[name]
         dom = spec["range"]

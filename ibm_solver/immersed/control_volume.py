@@ -26,11 +26,10 @@ import logging
 
 import numpy as np
 
+from ..ns.rk3 import N_SUBSTEPS, SUBSTEPS
+
 logger = logging.getLogger(__name__)
 
-# Le & Moin (1991) / Kim et al. (2001) low-storage RK3 (docs/architecture.md): gamma_k, zeta_k.
-RK3_GAMMA = (8.0 / 15.0, 5.0 / 12.0, 3.0 / 4.0)
-RK3_ZETA = (0.0, -17.0 / 60.0, -5.0 / 12.0)
 
 
 @dataclass
@@ -80,16 +79,16 @@ def _cross_with_axis(r: np.ndarray, comp: int, g: np.ndarray) -> np.ndarray:
 class ControlVolumeForces:
     """Accumulates eq. (3.3) for each body over the substeps of a step (see module doc).
 
-    ``listeners``: callables receiving the list of :class:`ForceRecord` of each finished step
-    (the run loop's time-series writer); ``history``: every record, per body name.
+    ``last_records``: the :class:`ForceRecord` list of the last finished step (the run loop's forces.h5
+    observer reads it); ``history``: every record, per body name.
     ``reduce``: a global sum for arrays (the decomposition's ``allreduce_sum``)."""
 
-    def __init__(self, bodies, n_substeps: int = 3, reduce=None):
+    def __init__(self, bodies, n_substeps: int = N_SUBSTEPS, reduce=None):
         self.bodies = list(bodies)
         self.n_substeps = n_substeps
         self.reduce = reduce if reduce is not None else (lambda x: x)
-        self.listeners = []
         self.history: dict[str, list[ForceRecord]] = {b.name: [] for b in self.bodies}
+        self.last_records: list[ForceRecord] = []   # the records of the last finished step, in body order
         self._acc = [self._new_acc(b) for b in self.bodies]
 
     @staticmethod
@@ -114,14 +113,15 @@ class ControlVolumeForces:
             return
         body = self.bodies[ib]
         acc = self._acc[ib]
+        gamma, zeta = SUBSTEPS[k].gamma, SUBSTEPS[k].zeta
         if momentum_points is None:
-            g = -forcing + (u_after - u_before) / dt + RK3_GAMMA[k] * conv_now
-            if conv_prev is not None and RK3_ZETA[k] != 0.0:
-                g += RK3_ZETA[k] * conv_prev
+            g = -forcing + (u_after - u_before) / dt + gamma * conv_now
+            if conv_prev is not None and zeta != 0.0:
+                g += zeta * conv_prev
         else:
-            momentum = (u_after - u_before) / dt + RK3_GAMMA[k] * conv_now
-            if conv_prev is not None and RK3_ZETA[k] != 0.0:
-                momentum += RK3_ZETA[k] * conv_prev
+            momentum = (u_after - u_before) / dt + gamma * conv_now
+            if conv_prev is not None and zeta != 0.0:
+                momentum += zeta * conv_prev
             g = -forcing + np.where(momentum_points, momentum, 0.0)
         g *= points.volume
         c = points.comp
@@ -141,7 +141,7 @@ class ControlVolumeForces:
             acc.strip_power -= np.bincount(idx[ok], weights=(points.body_velocity * g)[ok], minlength=n)
 
     def finish_step(self, t: float, step: int) -> list[ForceRecord]:
-        """Close the step: global sums, records, listeners; reset the accumulators."""
+        """Close the step: global sums, records; reset the accumulators."""
         records = []
         for ib, body in enumerate(self.bodies):
             acc = self._acc[ib]
@@ -156,8 +156,7 @@ class ControlVolumeForces:
             records.append(rec)
             self.history[body.name].append(rec)
             self._acc[ib] = self._new_acc(body)
-        for fn in self.listeners:
-            fn(records)
+        self.last_records = records
         return records
 
     def series(self, name: str) -> dict[str, np.ndarray]:

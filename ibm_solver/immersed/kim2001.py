@@ -28,7 +28,6 @@ from .forcing_points import BAND, MAX_FRACTION, classify_component
 from .shapes import KIND_SHEET
 from .kernels import (apply_targets, clear_mask, cut_cell_totals, mark_cut_cells, scatter_mass_source,
                       scatter_mass_source_in_cut, shift_and_clear_cut_cells)
-from .thin_plate import check_thickness
 
 logger = logging.getLogger(__name__)
 
@@ -83,9 +82,7 @@ class Kim2001Forcing:
         self._dt = 1.0
         self._t_k = t0
         self._forced = [False, False, False]
-        for body in self.bodies:
-            check_thickness(decomposition.grid, body, t0)
-            # validates the domain position now (CaseError if outside or touching a boundary)
+        for body in self.bodies:   # the thickness and the domain position are checked by assembly.check_bodies
             body_state = body.state(t0)
             lo, hi = body.inertial_bounds(body_state[0], body_state[1])
             logger.info("body %s: bounding box %s .. %s", body.name, np.round(lo, 4), np.round(hi, 4))

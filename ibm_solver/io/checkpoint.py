@@ -124,3 +124,12 @@ def _read_root(path: Path, grid_shape, fingerprint: str):
 
 def _plain(v):
     return v.item() if isinstance(v, np.generic) else v
+
+
+def checkpoint_time(path) -> float:
+    """The time t of a checkpoint file (CaseError ``restart`` when there is none to read)."""
+    try:
+        with h5py.File(path, "r") as f:
+            return float(f.attrs["t"])
+    except (OSError, KeyError):
+        raise CaseError("restart", f"no readable checkpoint at {path}") from None

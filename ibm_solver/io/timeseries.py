@@ -2,6 +2,7 @@
 
 Default columns: t, step, dt, cfl, kinetic_energy, max_divergence.  More columns (forces, power, ...)
 are added with :meth:`TimeSeriesWriter.add_column`; rows written before a column existed read NaN.
+A column name with a slash ("wing/Fx") is a dataset in a group.
 Rows are buffered and written in blocks, flushed every ``flush_rows`` rows or ``flush_seconds`` seconds.
 On restart, rows after the checkpoint's step are dropped so that the file matches an uninterrupted run.
 """
@@ -49,6 +50,11 @@ class TimeSeriesWriter:
             self._file = h5py.File(self.path, "w")
         for name, doc in columns.items():
             self._ensure(name, doc)
+
+    @property
+    def file(self):
+        """The open h5py File (None on ranks that do not write)."""
+        return self._file
 
     @property
     def columns(self) -> tuple[str, ...]:
@@ -110,8 +116,8 @@ class TimeSeriesWriter:
         steps = f["step"][...]
         keep = int(np.searchsorted(steps, step, side="right")) if np.all(np.diff(steps) >= 0) else \
             int(np.count_nonzero(steps <= step))
-        for name in f:
-            if isinstance(f[name], h5py.Dataset) and f[name].ndim == 1:
+        for name in dataset_names(f):
+            if f[name].ndim == 1:
                 f[name].resize((min(keep, f[name].shape[0]),))
                 self._descriptions.setdefault(name, f[name].attrs.get("description", ""))
         logger.info("time series: kept %d rows up to step %d", keep, step)
@@ -129,7 +135,14 @@ class TimeSeriesWriter:
         self.close()
 
 
+def dataset_names(f) -> list[str]:
+    """Paths of every dataset in the file, groups included ("t", "wing/Fx", ...)."""
+    names = []
+    f.visititems(lambda name, obj: names.append(name) if isinstance(obj, h5py.Dataset) else None)
+    return names
+
+
 def read_timeseries(path) -> dict[str, np.ndarray]:
-    """All columns of a time-series file as numpy arrays."""
+    """All columns of a time-series file as numpy arrays, keyed by their paths ("t", "wing/Fx", ...)."""
     with h5py.File(path, "r") as f:
-        return {name: f[name][...] for name in f}
+        return {name: f[name][...] for name in dataset_names(f)}

@@ -24,7 +24,6 @@ from __future__ import annotations
 import logging
 import math
 import time
-from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -33,25 +32,10 @@ from . import operators as ops
 from . import tridiagonal
 from .blas_threads import SingleThreadedBLAS
 from .body_hook import NoBodies
+from .rk3 import RK3_COEFFICIENTS, SUBSTEPS
 
 logger = logging.getLogger(__name__)
 
-
-class RK3Coefficients(NamedTuple):
-    """Low-storage RK3 coefficients; substep k lasts 2 alpha_k dt, alpha_k = (gamma_k + zeta_k) / 2."""
-
-    gamma: tuple[float, float, float]
-    zeta: tuple[float, float, float]
-    alpha: tuple[float, float, float]
-    source: str
-
-
-RK3_COEFFICIENTS = RK3Coefficients(
-    gamma=(8.0 / 15.0, 5.0 / 12.0, 3.0 / 4.0),
-    zeta=(0.0, -17.0 / 60.0, -5.0 / 12.0),
-    alpha=(4.0 / 15.0, 1.0 / 15.0, 1.0 / 6.0),
-    source="Le & Moin (1991) J. Comput. Phys. 92:369-379; Kim, Kim & Choi (2001) J. Comput. Phys. 171:132-150",
-)
 
 PARALLEL_MIN_CELLS = 131_072   # smaller grids: one numba thread (see the module docstring)
 
@@ -227,20 +211,19 @@ class TimeStepper:
         timers["boundary"] += clock() - t0
         t_start, t_prev = state.t, state.t
         elapsed = 0.0
-        for k in range(3):
-            elapsed += 2.0 * self.coefficients.alpha[k] * dt
-            t_k = t_start + (elapsed if k < 2 else dt)
-            self._substep(state, k, dt, t_prev, t_k)
+        for sub in SUBSTEPS:
+            elapsed += sub.two_alpha * dt
+            t_k = t_start + (elapsed if sub.k < len(SUBSTEPS) - 1 else dt)
+            self._substep(state, sub, dt, t_prev, t_k)
             state.t = t_k
             t_prev = t_k
         state.step += 1
 
-    def _substep(self, state, k, dt, t_prev, t_k) -> None:
+    def _substep(self, state, sub, dt, t_prev, t_k) -> None:
         timers = self.stage_seconds
         clock = time.perf_counter
-        gamma, zeta, alpha = (self.coefficients.gamma[k], self.coefficients.zeta[k],
-                              self.coefficients.alpha[k])
-        dt_sub = 2.0 * alpha * dt
+        k, gamma, zeta, alpha, two_alpha = sub
+        dt_sub = two_alpha * dt
         vel = state.velocity
         u, v, w, p = state.u, state.v, state.w, state.p
         mx, my, mz = self.metrics
@@ -252,11 +235,11 @@ class TimeStepper:
         timers["forcing"] += t1 - t0
 
         # 1-2. explicit convection, pressure gradient and viscous term
-        two_alpha_over_re = 0.0 if self.inviscid else 2.0 * alpha / self.reynolds
+        two_alpha_over_re = 0.0 if self.inviscid else two_alpha / self.reynolds
         prev, now, inc = self.conv_prev, self.conv_now, self.increment
         ops.explicit_increments(u, v, w, p, mx, my, mz, prev[0], prev[1], prev[2], now[0], now[1], now[2],
                                 inc[0], inc[1], inc[2], ulo, uhi, vlo, vhi, wlo, whi,
-                                dt, gamma, zeta, 2.0 * alpha, two_alpha_over_re)
+                                dt, gamma, zeta, two_alpha, two_alpha_over_re)
         t2 = clock()
         timers["convection"] += t2 - t1
 
