@@ -46,29 +46,6 @@ def build_grid(grid_section: Mapping[str, Any]) -> Grid:
     return Grid(*axes)
 
 
-# ------------------------------------------------------------------------------ boundary conditions
-def build_boundary_conditions(decomposition, boundary_section):
-    """BoundaryConditions for a validated [boundary] section."""
-    from .ns.boundary import BoundaryConditions, ConvectiveOutflow, Inflow, Periodic, Symmetry, Wall
-
-    faces = {}
-    for face, spec in boundary_section.items():
-        kind = spec["kind"]
-        if kind == "wall":
-            faces[face] = Wall(velocity=tuple(spec["velocity"]))
-        elif kind == "symmetry":
-            faces[face] = Symmetry()
-        elif kind == "periodic":
-            faces[face] = Periodic()
-        elif kind == "inflow":
-            faces[face] = Inflow(velocity=tuple(spec["velocity"]))
-        elif kind == "convective_outflow":
-            faces[face] = ConvectiveOutflow(speed=spec["speed"])
-        else:  # the case-file validation makes this unreachable
-            raise CaseError(f"boundary.{face}.kind", f"unknown kind {kind!r}")
-    return BoundaryConditions(decomposition, faces)
-
-
 # ------------------------------------------------------------------------------------------ bodies
 def build_bodies(section: Mapping[str, Any], wing=None, kinematics=None) -> list:
     """Body objects for a validated [bodies] section (``wing``, ``kinematics``: the CFD-unit wing and its
@@ -270,6 +247,7 @@ def build_solver(case, *, decomposition=None, dims=None, t0: float = 0.0, initia
     the case's Body list returning the bodies to use (a motion that [bodies] cannot express)."""
     from .flapping.setup import check_envelope, flapping_setup, is_flapping_case
     from .ns.body_hook import NoBodies
+    from .ns.boundary import BoundaryConditions
     from .ns.initial import set_initial_field
     from .ns.parallel import make_decomposition
     from .ns.state import FlowState
@@ -292,7 +270,7 @@ def build_solver(case, *, decomposition=None, dims=None, t0: float = 0.0, initia
             bodies = body_transform(bodies)
         check_bodies(grid, bodies, case["bodies"], run_horizon(case))
     decomposition = decomposition or make_decomposition(grid, dims)   # MPIDecomposition under mpiexec -n P > 1
-    boundary_conditions = build_boundary_conditions(decomposition, case["boundary"])
+    boundary_conditions = BoundaryConditions.from_section(decomposition, case["boundary"])
     forcing = build_forcing(decomposition, case["bodies"], bodies, t0) if bodies else NoBodies()
     stepper = TimeStepper(decomposition, boundary_conditions, case["flow"]["reynolds"], poisson=poisson,
                           forcing=forcing)

@@ -7,28 +7,14 @@ RunInterrupted (SIGINT / SIGTERM: checkpoint written after the current step) -> 
 from __future__ import annotations
 
 import argparse
-import importlib
-import logging
 import sys
 
+from .commands import bench, compare, optimize, qs, run
 from .errors import CaseError, DivergenceError, RunInterrupted
 
-COMMANDS = ("run", "bench", "qs", "compare", "optimize")
+COMMANDS = {"run": run, "bench": bench, "qs": qs, "compare": compare, "optimize": optimize}
 
 EXIT_OK, EXIT_CASE_ERROR, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 2, 3, 130
-
-
-def _command_modules() -> dict:
-    """{command name: module} for the command modules that exist (one not written yet is left out)."""
-    modules = {}
-    for name in COMMANDS:
-        full = f"{__package__}.commands.{name}"
-        try:
-            modules[name] = importlib.import_module(full)
-        except ModuleNotFoundError as e:
-            if e.name != full:
-                raise
-    return modules
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -39,17 +25,9 @@ def build_parser() -> argparse.ArgumentParser:
     verbosity.add_argument("-q", "--quiet", action="store_true", help="warnings and errors only")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    for name, module in _command_modules().items():
+    for module in COMMANDS.values():
         module.add_parser(sub)
     return parser
-
-
-def log_level(args) -> int:
-    if getattr(args, "verbose", False):
-        return logging.DEBUG
-    if getattr(args, "quiet", False):
-        return logging.WARNING
-    return logging.INFO
 
 
 def _rank_tag() -> str:
@@ -118,7 +96,7 @@ def _stop(message: str, code: int) -> int:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    module = _command_modules()[args.command]
+    module = COMMANDS[args.command]
     try:
         return int(module.run(args) or 0)
     except CaseError as e:

@@ -36,6 +36,15 @@ class _TqdmAwareHandler(logging.StreamHandler):
             super().emit(record)
 
 
+def log_level(args) -> int:
+    """The logging level of the command-line flags: -v debug, -q warnings, else info."""
+    if getattr(args, "verbose", False):
+        return logging.DEBUG
+    if getattr(args, "quiet", False):
+        return logging.WARNING
+    return logging.INFO
+
+
 def setup_logging(rank: int = 0, size: int = 1, level: int = logging.INFO, log_file=None) -> None:
     """Configure the ``ibm_solver`` logger (idempotent: replaces handlers installed earlier by this function)."""
     root = logging.getLogger("ibm_solver")

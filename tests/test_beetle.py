@@ -300,8 +300,7 @@ def test_restart_matches_the_uninterrupted_run(small_run, tmp_path, stop):
 def test_bundled_default_is_the_short_beetle():
     from ibm_solver.commands.run import bundled_case_path
     default = tomllib.loads(bundled_case_path().read_text())
-    beetle = tomllib.loads(bundled_case_path("beetle_default.toml").read_text())
-    assert default == beetle
+    assert bundled_case_path().name == "beetle_default.toml"
     case = load_case(bundled_case_path())
     assert is_flapping_case(case)
     qs = tomllib.loads((CASES / "beetle_qs.toml").read_text())

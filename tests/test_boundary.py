@@ -1,12 +1,13 @@
-"""Boundary-condition objects: ghost values, validation, inflow, convective outflow flux balance."""
+"""Boundary-condition objects: ghost values, the [boundary] checks, inflow, convective outflow flux balance."""
 import math
 
 import numpy as np
 import pytest
 
 from conftest import make_grid, poisson_for
-from ibm_solver.ns.boundary import (BoundaryConditions, ConvectiveOutflow, Inflow, Periodic, Symmetry,
-                                 Wall)
+from ibm_solver.casefile import flow
+from ibm_solver.ns.boundary import (FACES, KINDS, BoundaryConditions, ConvectiveOutflow, Inflow, Periodic,
+                                    Symmetry, Wall, face_name)
 from ibm_solver.errors import CaseError
 from ibm_solver.ns.grid import uniform_nodes
 from ibm_solver.ns.parallel import SerialDecomposition
@@ -79,31 +80,56 @@ def test_periodic_axis_wraps_and_validation_errors_name_the_face():
     np.testing.assert_array_equal(s.v[0], s.v[4])
     np.testing.assert_array_equal(s.u[5], s.u[1])
     assert bc.unknown_range(0) == (1, 4) and bc.unknown_range(1) == (1, 3)
-    d = SerialDecomposition(grid)
-    with pytest.raises(CaseError) as e:
-        BoundaryConditions(d, dict(walls, x_low=Periodic(), x_high=Wall()))
-    assert e.value.key == "boundary.x_high"
     nonper = make_grid(nodes, nodes, nodes, periodic=(False, False, False))
-    with pytest.raises(CaseError) as e:
-        BoundaryConditions(SerialDecomposition(nonper), dict(walls, x_low=Periodic(), x_high=Wall()))
-    assert e.value.key == "boundary.x_high" and "paired" in e.value.message
-    with pytest.raises(CaseError) as e:
-        BoundaryConditions(SerialDecomposition(nonper), dict(walls, x_low=Periodic(), x_high=Periodic()))
-    assert e.value.key == "boundary.x_low" and "periodic grid axis" in e.value.message
     with pytest.raises(CaseError) as e:
         BoundaryConditions(SerialDecomposition(nonper), dict(walls, x_low=Wall()))
     assert e.value.key == "boundary.x_high" and "missing" in e.value.message
+
+
+def validated_grid(periodic_x: bool) -> dict:
+    axis = {"kind": "uniform", "range": [0.0, 1.0], "cells": 4}
+    return flow.check_grid({"x": dict(axis, periodic=periodic_x), "y": axis, "z": axis})
+
+
+@pytest.mark.parametrize("periodic_x, table, key, words", [
+    (True, {"x_low": {"kind": "periodic"}, "x_high": {"kind": "wall"}}, "boundary.x_high.kind", "is periodic"),
+    (False, {"x_low": {"kind": "periodic"}, "x_high": {"kind": "wall"}}, "boundary.x_low.kind", "periodic = true"),
+    (False, {"x_low": {"kind": "periodic"}, "x_high": {"kind": "periodic"}}, "boundary.x_low.kind",
+     "periodic = true"),
+    (False, {"top": {"kind": "wall"}}, "boundary.top", "unknown"),
+    (False, {"x_low": {"kind": "wall", "velocity": [1.0, 0.0, 0.0]}}, "boundary.x_low.velocity", "tangentially"),
+    (False, {"x_high": {"kind": "convective_outflow", "speed": -1.0}}, "boundary.x_high.speed", "allowed"),
+    (False, {"x_low": {"kind": "inflow", "velocity": [1.0, math.nan, 0.0]}}, "boundary.x_low.velocity[1]",
+     "finite"),
+    (False, {"x_low": {"kind": "inflow", "velocity": [1.0, 0.0]}}, "boundary.x_low.velocity", "3 elements"),
+    (False, {"x_low": {"kind": "slip"}}, "boundary.x_low.kind", "convective_outflow"),
+])
+def test_boundary_section_errors_name_the_face(periodic_x, table, key, words):
     with pytest.raises(CaseError) as e:
-        BoundaryConditions(SerialDecomposition(nonper), dict(walls, x_low=Wall(), x_high=Wall(), top=Wall()))
-    assert e.value.key == "boundary.top"
-    with pytest.raises(CaseError) as e:
-        BoundaryConditions(SerialDecomposition(nonper), dict(walls, x_low=Wall(velocity=(1, 0, 0)),
-                                                             x_high=Wall()))
-    assert e.value.key == "boundary.x_low.velocity"
-    with pytest.raises(CaseError):
-        ConvectiveOutflow(speed=-1.0)
-    with pytest.raises(CaseError):
-        Inflow(velocity=(1.0, math.nan, 0.0))
+        flow.check_boundary(table, validated_grid(periodic_x))
+    assert e.value.key == key and words in e.value.message
+
+
+def test_face_names_and_kind_registry_are_shared_with_the_case_file():
+    assert [face_name(a, s) for a in range(3) for s in range(2)] == list(FACES)
+    assert flow.BOUNDARY_KINDS == tuple(KINDS) and set(flow.BOUNDARY_SPECS) == set(KINDS)
+    assert all(KINDS[k].kind == k for k in KINDS)
+
+
+def test_from_section_builds_each_kind_from_its_case_file_keys():
+    table = {"x_low": {"kind": "inflow", "velocity": [1.0, 0.2, 0.0]}, "x_high": {"kind": "convective_outflow"},
+             "y_low": {"kind": "symmetry"}, "y_high": {"kind": "wall", "velocity": [0.5, 0.0, 0.0]}}
+    section = flow.check_boundary(table, validated_grid(False))
+    nodes = uniform_nodes(0.0, 1.0, 4)
+    bc = BoundaryConditions.from_section(SerialDecomposition(make_grid(nodes, nodes, nodes)), section)
+    assert bc.faces == {"x_low": Inflow(velocity=(1.0, 0.2, 0.0)), "x_high": ConvectiveOutflow(speed=None),
+                        "y_low": Symmetry(), "y_high": Wall(velocity=(0.5, 0.0, 0.0)),
+                        "z_low": Wall(), "z_high": Wall()}
+    assert bc.has_outflow and bc.ghost_sign(1, 0, 0) == -1 and bc.ghost_sign(0, 1, 0) == 1
+    # a 2D grid (one periodic cell in z): the z faces are periodic and not physical faces of the block
+    section_2d = dict(section, z_low={"kind": "periodic"}, z_high={"kind": "periodic"})
+    bc_2d = BoundaryConditions.from_section(SerialDecomposition(make_grid(nodes, nodes)), section_2d)
+    assert bc_2d.faces["z_low"] == Periodic() and bc_2d.closed[2] == (False, False)
 
 
 def channel(nx=24, ny=8, inflow=Inflow(velocity=(1.0, 0.0, 0.0)), outflow=ConvectiveOutflow()):

@@ -140,7 +140,8 @@ def test_bundled_cases_load(monkeypatch):
     monkeypatch.setattr(flow_module, "check_memory", lambda *args, **kwargs: None)
     root = Path(ibm_solver.__file__).parent
     files = sorted((root / "cases").glob("*.toml")) + sorted((root.parent / "cases").glob("*.toml"))
-    assert any(f.name == "default.toml" for f in files)
+    from ibm_solver.commands.run import bundled_case_path
+    assert bundled_case_path() in files
     for f in files:
         case = load_case(f)
         assert case.name

@@ -43,12 +43,13 @@ def machine() -> dict:
 
 def window_means(run_dir: Path, windows, period: float) -> list[dict]:
     """Time means of C_L, C_D, C_FY, C_P of a run's forces.h5 over windows of t/T (mid-step times)."""
-    import h5py
     import numpy as np
 
-    with h5py.File(run_dir / "forces.h5", "r", locking=False) as f:
-        t, dt = f["t"][...], f["dt"][...]
-        cols = {k: f[k][...] for k in ("C_L", "C_D", "C_FY", "C_P")}
+    from ibm_solver.observers.body_forces import read_body_forces
+
+    f = read_body_forces(run_dir / "forces.h5", "wing")
+    t, dt = f["t"], f["dt"]
+    cols = {k: f[k] for k in ("C_L", "C_D", "C_FY", "C_P")}
     s = (t - 0.5 * dt) / period
     out = []
     for lo, hi in windows:

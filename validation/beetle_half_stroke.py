@@ -23,13 +23,13 @@ import time
 import tomllib
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 from ibm_solver.flapping.analysis import load_run, model_curves, plate_frame_windows  # noqa: E402
+from ibm_solver.observers.body_forces import read_body_forces  # noqa: E402
 
 OUT = HERE / "results" / "beetle_half_stroke"
 SHARE_LIMIT = 0.03
@@ -72,10 +72,10 @@ def _ry(a):
 
 def independent_share(path: Path, beta: float, period: float, lo: float, hi: float) -> float:
     """Chordwise share towards the trailing edge over t/T in [lo, hi), from Fx Fy Fz phi eta only."""
-    with h5py.File(path, "r") as f:
-        t, dt = f["t"][...], f["dt"][...]
-        force = np.stack([f["Fx"][...], f["Fy"][...], f["Fz"][...]], axis=1)
-        phi, eta = f["phi"][...], f["eta"][...]
+    f = read_body_forces(path, "wing")
+    t, dt = f["t"], f["dt"]
+    force = np.stack([f["Fx"], f["Fy"], f["Fz"]], axis=1)
+    phi, eta = f["phi"], f["eta"]
     s = (t - 0.5 * dt) / period
     m = (s >= lo) & (s < hi)
     wing = np.array([(_rz(-beta) @ _ry(p) @ _rz(e)).T @ F for F, p, e in zip(force[m], phi[m], eta[m])])

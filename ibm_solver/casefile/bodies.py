@@ -43,6 +43,7 @@ import numpy as np
 from ..errors import CaseError
 from .schema import REQUIRED, Spec, check_table
 
+SECTIONS = ("bodies",)
 SHAPES = ("cylinder", "sphere", "box", "plate", "wing")
 MOTIONS = ("fixed", "constant_velocity", "sinusoidal", "impulsive", "wing")
 

@@ -3,14 +3,13 @@
 The registry maps a top-level section name to the validator of its family.  A validator takes the whole
 parsed case (a dict) and returns ``{section name: validated value}`` for the sections it owns.  A family
 is validated once if any of its sections is present.  A section no registered family owns is an error,
-so a misspelt section never passes silently.  Owners register themselves with :func:`register_sections`,
-or are listed in :func:`_register_builtin_families` (skipped while their module does not exist).
+so a misspelt section never passes silently.  The built-in families are listed in ``_FAMILIES``; other
+owners register themselves with :func:`register_sections`.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 import hashlib
-import importlib
 import json
 import logging
 from pathlib import Path
@@ -18,7 +17,7 @@ import tomllib
 from typing import Any, Callable, Iterable, Mapping
 
 from ..errors import CaseError
-from . import flow
+from . import bodies, flow, model
 
 logger = logging.getLogger(__name__)
 
@@ -43,11 +42,10 @@ def registered_sections() -> tuple[str, ...]:
 
 _BUILTIN_DONE = False
 
-# (module under ibm_solver.casefile, function name, sections it owns unless the module lists them in its
-# ``SECTIONS``); modules not yet present are skipped.
-_OPTIONAL_FAMILIES = (
-    ("model", "load_model_sections", ("fluid", "wing", "kinematics", "model")),
-    ("bodies", "load_body_sections", ("bodies",)),
+# (validator, the sections it owns) of the families besides [case] and the flow-run sections
+_FAMILIES = (
+    (model.load_model_sections, model.SECTIONS),
+    (bodies.load_body_sections, bodies.SECTIONS),
 )
 
 
@@ -58,20 +56,8 @@ def _register_builtin_families() -> None:
     _BUILTIN_DONE = True
     register_sections(("case",), _validate_case_section)
     register_sections(flow.FLOW_SECTIONS, flow.load_flow_sections)
-    for module_name, func_name, sections in _OPTIONAL_FAMILIES:
-        full = f"{__package__}.{module_name}"
-        try:
-            module = importlib.import_module(full)
-        except ModuleNotFoundError as e:
-            if e.name == full:
-                continue
-            raise
-        func = getattr(module, func_name, None)
-        if func is None:
-            logger.warning("%s has no %s(); sections %s are not registered", full, func_name, sections)
-            continue
-        sections = tuple(getattr(module, "SECTIONS", sections))
-        register_sections(sections, _family_adapter(func, sections))
+    for func, sections in _FAMILIES:
+        register_sections(sections, _family_adapter(func, tuple(sections)))
 
 
 def _family_adapter(func: Callable, sections: tuple[str, ...]) -> SectionValidator:

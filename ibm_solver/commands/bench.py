@@ -208,9 +208,8 @@ def format_report(r: dict) -> str:
 
 
 def run(args) -> int:
-    from ..cli import log_level
     from ..errors import CaseError
-    from ..logging_setup import setup_logging
+    from ..logging_setup import log_level, setup_logging
 
     from ..ns.parallel import world_rank, world_size
 

@@ -25,9 +25,8 @@ def add_parser(subparsers):
 
 
 def run(args) -> int:
-    from ..cli import log_level
     from ..flapping.report import write_report
-    from ..logging_setup import setup_logging
+    from ..logging_setup import log_level, setup_logging
 
     setup_logging(level=log_level(args))
     numbers = write_report(args.run_dir, args.out, args.case)

@@ -103,9 +103,8 @@ def _write(out: Path, problem, result, report, base, opt, shape_map) -> list:
 
 
 def run(args) -> int:
-    from ..cli import log_level
     from ..errors import CaseError
-    from ..logging_setup import setup_logging
+    from ..logging_setup import log_level, setup_logging
     from ..quasisteady.optimize import PowerProblem, check_feasible, optimize, shape_map
     from .qs import load_config
 

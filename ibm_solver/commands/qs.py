@@ -173,9 +173,8 @@ def write_outputs(out: Path, model, result, summary, info, downwash, k) -> list:
 
 
 def run(args) -> int:
-    from ..cli import log_level
     from ..errors import CaseError
-    from ..logging_setup import setup_logging
+    from ..logging_setup import log_level, setup_logging
     from ..quasisteady.analysis import analyse, build_model, evaluate_case
     from ..quasisteady.baseline import wang2016_model
 

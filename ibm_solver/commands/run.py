@@ -1,5 +1,5 @@
 """``ibm-solver run [CASE.toml] [--out DIR] [--restart] [--dims P1xP2]``: run a flow case (default: the
-bundled short beetle run, ``ibm_solver/cases/default.toml``).  Under ``mpiexec -n P`` (P > 1) the run is
+bundled short beetle run, ``ibm_solver/cases/beetle_default.toml``).  Under ``mpiexec -n P`` (P > 1) the run is
 distributed over P ranks (2D pencils,
 docs/parallel.md); rank 0 writes every output and the log."""
 from __future__ import annotations
@@ -10,13 +10,13 @@ from pathlib import Path
 
 logger = logging.getLogger(__name__)
 
-DEFAULT_CASE = "default.toml"
+DEFAULT_CASE = "beetle_default.toml"
 
 
 def add_parser(subparsers):
     p = subparsers.add_parser("run", help="run a flow case", description=__doc__)
     p.add_argument("case", nargs="?",
-                   help="case file (default: the bundled short flapping-wing run, ibm_solver/cases/default.toml)")
+                   help="case file (default: the bundled short flapping-wing run, ibm_solver/cases/beetle_default.toml)")
     p.add_argument("--out", help="output directory (default: runs/<case name>)")
     p.add_argument("--restart", action="store_true", help="continue from OUT/checkpoint.h5")
     p.add_argument("--progress", choices=("auto", "bar", "line", "none"), default="auto",
@@ -44,8 +44,7 @@ def bundled_case_path(name: str = DEFAULT_CASE) -> Path:
 
 def run(args) -> int:
     from ..casefile.loader import load_case
-    from ..cli import log_level
-    from ..logging_setup import setup_logging
+    from ..logging_setup import log_level, setup_logging
     from ..simulation import Simulation
 
     from ..ns.parallel import world_rank, world_size
