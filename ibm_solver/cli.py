@@ -106,6 +106,9 @@ def main(argv=None) -> int:
         return _stop(f"diverged: {e}", EXIT_DIVERGED)
     except RunInterrupted as e:
         return _stop(f"interrupted: {e}", 128 + e.signum)
+    except OSError as e:   # a file that cannot be read or written (permissions, disk full, a path under a file)
+        name = f" {e.filename}" if getattr(e, "filename", None) else ""
+        return _stop(f"I/O error:{name}: {e.strerror or e}", EXIT_CASE_ERROR)
     except Exception:
         if _mpi_world() is None:
             raise

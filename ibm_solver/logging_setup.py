@@ -45,14 +45,58 @@ def log_level(args) -> int:
     return logging.INFO
 
 
-def setup_logging(rank: int = 0, size: int = 1, level: int = logging.INFO, log_file=None) -> None:
-    """Configure the ``ibm_solver`` logger (idempotent: replaces handlers installed earlier by this function)."""
+class _Buffer(logging.Handler):
+    """Keeps the records of a run's start until its log file may be written (the case and the output
+    directory validated): :func:`attach_log_file` writes them there first."""
+
+    def __init__(self):
+        super().__init__(logging.INFO)
+        self.records: list[logging.LogRecord] = []
+
+    def emit(self, record):
+        self.records.append(record)
+
+
+def _file_handler(log_file, rank: int, size: int) -> logging.Handler:
+    fh = logging.FileHandler(log_file, mode="a", encoding="utf-8")
+    fh.setLevel(logging.INFO)
+    fh.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(rank_tag)s%(name)s: %(message)s"))
+    fh.addFilter(_RankFilter(rank, size))
+    setattr(fh, _HANDLER_TAG, True)
+    return fh
+
+
+def attach_log_file(log_file, rank: int = 0, size: int = 1) -> None:
+    """Start writing the log to ``log_file`` (rank 0), beginning with the records kept since
+    :func:`setup_logging` was called with ``buffer=True``."""
+    root = logging.getLogger("ibm_solver")
+    buffers = [h for h in root.handlers if isinstance(h, _Buffer)]
+    for h in buffers:
+        root.removeHandler(h)
+    if rank != 0:
+        return
+    fh = _file_handler(log_file, rank, size)
+    for h in buffers:
+        for record in h.records:
+            if fh.filter(record):
+                fh.handle(record)
+    root.setLevel(min(root.level, logging.INFO))
+    root.addHandler(fh)
+
+
+def setup_logging(rank: int = 0, size: int = 1, level: int = logging.INFO, log_file=None,
+                  buffer: bool = False) -> None:
+    """Configure the ``ibm_solver`` logger (idempotent: replaces handlers installed earlier by this function).
+    ``buffer``: keep the records for a log file that :func:`attach_log_file` opens later."""
     root = logging.getLogger("ibm_solver")
     for h in list(root.handlers):
         if getattr(h, _HANDLER_TAG, False):
             root.removeHandler(h)
             h.close()
-    root.setLevel(min(level, logging.INFO) if log_file else level)
+    for h in list(root.handlers):
+        if isinstance(h, _Buffer):
+            root.removeHandler(h)
+    root.setLevel(min(level, logging.INFO) if (log_file or buffer) else level)
     root.propagate = False
     fmt = logging.Formatter("%(asctime)s %(levelname)s %(rank_tag)s%(message)s", datefmt="%H:%M:%S")
     handler = _TqdmAwareHandler(sys.stderr)
@@ -62,9 +106,8 @@ def setup_logging(rank: int = 0, size: int = 1, level: int = logging.INFO, log_f
     setattr(handler, _HANDLER_TAG, True)
     root.addHandler(handler)
     if log_file is not None and rank == 0:
-        fh = logging.FileHandler(log_file, mode="a", encoding="utf-8")
-        fh.setLevel(logging.INFO)
-        fh.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(rank_tag)s%(name)s: %(message)s"))
-        fh.addFilter(_RankFilter(rank, size))
-        setattr(fh, _HANDLER_TAG, True)
-        root.addHandler(fh)
+        root.addHandler(_file_handler(log_file, rank, size))
+    elif buffer and rank == 0:
+        buf = _Buffer()
+        buf.addFilter(_RankFilter(rank, size))
+        root.addHandler(buf)

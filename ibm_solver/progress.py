@@ -44,6 +44,7 @@ class Progress:
         self.mode = mode
         self._bar = None
         self._wall0 = time.perf_counter()
+        self._fraction0 = 0.0          # the ETA extrapolates the pace since (self._wall0, self._fraction0)
         self._last_fraction = 0.0
         if mode == "bar":
             from tqdm import tqdm
@@ -62,7 +63,14 @@ class Progress:
     def eta_seconds(self, step: int, t: float) -> float:
         f = self.fraction(step, t)
         elapsed = time.perf_counter() - self._wall0
-        return elapsed * (1.0 - f) / f if f > 0 else math.inf
+        done = f - self._fraction0
+        return elapsed * (1.0 - f) / done if done > 0 else math.inf
+
+    def restart_pace(self, step: int, t: float) -> None:
+        """Measure the pace from here on: called after the first step, whose wall time holds the numba
+        compilation, so that the ETA extrapolates the steps' own cost."""
+        self._wall0 = time.perf_counter()
+        self._fraction0 = self.fraction(step, t)
 
     def describe(self, step, t, dt, cfl, max_div, wall_per_step) -> str:
         tt = f" t/T={t / self.period:.3f}" if self.period else ""

@@ -37,9 +37,9 @@ import numpy as np
 
 from .assembly import build_solver
 from .errors import CaseError, DivergenceError, RunInterrupted
-from .io.atomic import write_json_atomic
-from .io.atomic import write_text_atomic
-from .io.checkpoint import checkpoint_time, read_checkpoint, write_checkpoint
+from .io.atomic import write_json_atomic, write_text_atomic
+from .io.checkpoint import checkpoint_time, previous_path, read_checkpoint, restart_path, write_checkpoint
+from .io.run_dir import check_run_dir, prepare_run_dir
 from .io.fields import FieldWriter
 from .io.timeseries import TimeSeriesWriter
 from .progress import Progress
@@ -54,6 +54,7 @@ WALL_TOTAL_KEY = "wall_s_total"  # checkpoint run attribute: run-loop wall time 
 CFL_FIXED_DT_LIMIT = 1.7
 CFL_RUNAWAY_FACTOR = 2.0
 DT_GROWTH_LIMIT = 1.5  # an adaptive dt grows by at most this factor per step
+DT_FLOOR_AFTER_STEPS = 10   # the dt-floor guard applies once this segment has taken this many steps
 
 
 def boundary_convective_rate(grid, boundary_section) -> float:
@@ -83,12 +84,13 @@ class Simulation:
     """One flow run described by ``case`` writing into ``out_dir``.
 
     ``observers``: more :class:`~ibm_solver.observers.Observer` objects, after the case's own (forces,
-    flapping).  ``progress``: "auto", "bar", "line" or "none".  ``decomposition``, ``dims``, ``poisson``,
+    flapping).  ``overwrite``: a fresh run into a directory holding another run deletes that run's
+    outputs (without it the run is refused, :mod:`ibm_solver.io.run_dir`).  ``progress``: "auto", "bar", "line" or "none".  ``decomposition``, ``dims``, ``poisson``,
     ``body_transform``: passed to :func:`~ibm_solver.assembly.build_solver`.
     """
 
     def __init__(self, case, out_dir, *, restart: bool = False, decomposition=None, progress: str = "auto",
-                 poisson=None, dims=None, observers=(), body_transform=None):
+                 poisson=None, dims=None, observers=(), body_transform=None, overwrite: bool = False):
         if not case.is_flow_run:
             raise CaseError("grid", "this case has no [grid] section, so it is not a flow run "
                                     "(a model-only case runs with `ibm-solver qs`)")
@@ -96,7 +98,8 @@ class Simulation:
         self.time_cfg = case["time"]
         self.output_cfg = case["output"]
         self.out_dir = Path(out_dir)
-        t0 = checkpoint_time(self.out_dir / CHECKPOINT_NAME) if restart else 0.0
+        self.restart_from_path = restart_path(self.out_dir / CHECKPOINT_NAME) if restart else None
+        t0 = checkpoint_time(self.restart_from_path) if restart else 0.0
         self.solver = solver = build_solver(case, decomposition=decomposition, dims=dims, t0=t0,
                                             initial=not restart, poisson=poisson, body_transform=body_transform)
         self.grid = solver.grid
@@ -106,8 +109,12 @@ class Simulation:
         self.stepper = solver.stepper
         self.state = solver.state
         self.period = solver.period
+        self.record_attrs = {"fingerprint": case.fingerprint, "case_name": case.name}
+        self._collective(lambda: check_run_dir(self.out_dir, restart=restart, overwrite=overwrite))
+        if restart:   # the checkpoint must be this case's before anything is written
+            info = read_checkpoint(self.restart_from_path, self.decomposition, self.state, case.fingerprint)
+        self._collective(lambda: prepare_run_dir(self.out_dir, restart=restart, overwrite=overwrite))
         if self.is_root:
-            self.out_dir.mkdir(parents=True, exist_ok=True)
             source = Path(case.source)
             if not restart and source.is_file():
                 write_text_atomic(self.out_dir / CASE_COPY_NAME, source.read_text(encoding="utf-8-sig"))
@@ -138,20 +145,38 @@ class Simulation:
                              "last_fields_step": -1}
         self.restarted_from = None
         if restart:
-            info = read_checkpoint(self.checkpoint_path, self.decomposition, self.state, case.fingerprint)
             self.dt_prev = info.dt_prev
             self.run_counters.update({k: int(v) for k, v in info.run.items() if k in self.run_counters})
             self.restarted_from = info.step
             before = info.run.get(WALL_TOTAL_KEY)
             self.wall_seconds_before = None if before is None else float(before)
-            logger.info("restarting from %s at step %d, t = %.6g", self.checkpoint_path, info.step, info.t)
+            logger.info("restarting from %s at step %d, t = %.6g", self.restart_from_path, info.step, info.t)
         self.timeseries = TimeSeriesWriter(self.out_dir / TIMESERIES_NAME, restart_step=self.restarted_from,
-                                           enabled=self.is_root)
+                                           enabled=self.is_root, attrs=self.record_attrs)
+        self.t_start = float(self.state.t)        # the time this segment of the run starts from
+        volume = math.prod(ax.length for ax in self.grid.axes)
+        speed = max(1.0, solver.start_speed)
+        self.kinetic_energy_bound = self.time_cfg["max_energy_factor"] * max(
+            0.5 * speed ** 2 * volume, float(self.stepper.kinetic_energy(self.state)))
+        self.first_step_seconds = None   # wall time of this segment's first step (numba compilation included)
         self.fields = FieldWriter(self.out_dir, self.decomposition, case.name,
                                   count=self.run_counters["fields_count"])
         self.observers = case_observers(solver, self.out_dir) + list(observers)
         for obs in self.observers:
             obs.on_start(self)
+
+    def _collective(self, check) -> None:
+        """Run ``check`` (file-system checks and writes) on the root rank; its CaseError stops every rank."""
+        error = None
+        if self.is_root:
+            try:
+                check()
+            except CaseError as e:
+                error = (e.key, e.message)   # plain tuple: CaseError does not pickle
+        if self.decomposition.size > 1:
+            error = self.decomposition.bcast(error)
+        if error is not None:
+            raise CaseError(*error)
 
     # ------------------------------------------------------------------------------------ properties
     @property
@@ -213,8 +238,9 @@ class Simulation:
         return dt
 
     # ------------------------------------------------------------------------------------ outputs
-    def record_row(self, dt: float, cfl: float, kinetic_energy: float) -> None:
-        max_div = self.stepper.max_divergence(self.state)
+    def record_row(self, dt: float, cfl: float, kinetic_energy: float, max_div: float | None = None) -> None:
+        if max_div is None:
+            max_div = self.stepper.max_divergence(self.state)
         self.last_max_divergence = max_div
         self.timeseries.append(t=self.state.t, step=self.state.step, dt=dt, cfl=cfl,
                                kinetic_energy=kinetic_energy, max_divergence=max_div)
@@ -254,6 +280,7 @@ class Simulation:
 
     def write_checkpoint(self) -> None:
         """The observers' state and records, then the flow checkpoint."""
+        self.timeseries.flush()
         for obs in self.observers:
             obs.on_checkpoint(self)
         run = dict(self.run_counters)
@@ -264,8 +291,13 @@ class Simulation:
                          self.case.fingerprint, self.case.name, run)
 
     # ------------------------------------------------------------------------------------ guards
-    def _guard(self, dt: float, cfl: float, kinetic_energy: float) -> None:
+    def _guard(self, dt: float, cfl: float, kinetic_energy: float, max_div: float | None = None) -> None:
+        """DivergenceError (summary status "diverged", no output of this state) when the state just
+        reached fails a guard: NaN/inf, CFL runaway, an adaptive dt below ``dt_floor`` x the mean dt,
+        max|div u - q| above ``max_divergence`` (when computed this step), the kinetic energy above its
+        bound."""
         reason = None
+        mean_dt = (self.state.t - self.t_start) / max(self.steps_this_run, 1)
         if not (math.isfinite(kinetic_energy) and math.isfinite(cfl)):
             reason = "the velocity field holds NaN or infinite values"
         elif not math.isfinite(self.decomposition.allreduce_sum(float(np.sum(self.state.p[1:-1, 1:-1, 1:-1])))):
@@ -275,11 +307,21 @@ class Simulation:
                       f"and the stability limit {CFL_FIXED_DT_LIMIT:g}")
         elif not self.time_cfg["adaptive"] and cfl > CFL_FIXED_DT_LIMIT:
             reason = f"CFL = {cfl:.3g} with the fixed dt = {dt:g} exceeds {CFL_FIXED_DT_LIMIT:g}"
+        elif (self.time_cfg["adaptive"] and self.steps_this_run >= DT_FLOOR_AFTER_STEPS
+              and dt < self.time_cfg["dt_floor"] * mean_dt):
+            reason = (f"dt = {dt:.3g} collapsed below time.dt_floor = {self.time_cfg['dt_floor']:g} x the mean "
+                      f"dt {mean_dt:.3g} of this run")
+        elif max_div is not None and not max_div <= self.time_cfg["max_divergence"]:
+            reason = f"max|div u - q| = {max_div:.3g} exceeds time.max_divergence = {self.time_cfg['max_divergence']:g}"
+        elif kinetic_energy > self.kinetic_energy_bound:
+            reason = (f"kinetic energy {kinetic_energy:.4g} exceeds {self.kinetic_energy_bound:.4g} "
+                      f"(time.max_energy_factor = {self.time_cfg['max_energy_factor']:g} x (1/2) V^2 x volume)")
         if reason is None:
             return
-        kept = self.checkpoint_path if self.checkpoint_path.exists() else None
+        kept = [p for p in (self.checkpoint_path, previous_path(self.checkpoint_path)) if p.exists()]
+        kept = ", ".join(str(p) for p in kept) or None
         msg = (f"run diverged at step {self.state.step}, t = {self.state.t:.6g}: {reason}; "
-               + (f"last good checkpoint kept: {kept}" if kept else "no checkpoint was written before"))
+               + (f"last good checkpoints kept: {kept}" if kept else "no checkpoint was written before"))
         logger.error("%s", msg)
         self.timeseries.close()
         self.write_summary("diverged", reason=reason)   # collective: every rank
@@ -315,24 +357,31 @@ class Simulation:
                     self.state.step += 1
                     self.state.t += dt
                 self.steps_this_run += 1
-                for obs in self.observers:
-                    obs.on_step(self, dt)
                 rate = self.stepper.convective_rate(self.state)   # reused by the next choose_dt
                 self._rate_cache = {(self.state.step, self.state.t): rate}
                 cfl = dt * rate
                 kinetic_energy = self.stepper.kinetic_energy(self.state)
-                self._guard(dt, cfl, kinetic_energy)
+                row_due = self.state.step % out["every"] == 0
+                checkpoint_due = bool(
+                    (out["checkpoint_every"] and self.state.step % out["checkpoint_every"] == 0)
+                    or (out["checkpoint_wall_s"] and self._wall_due(time.perf_counter() - last_checkpoint_wall,
+                                                                    out["checkpoint_wall_s"])))
+                max_div = self.stepper.max_divergence(self.state) if row_due or checkpoint_due else None
+                self._guard(dt, cfl, kinetic_energy, max_div)   # nothing of a failing state is recorded
+                for obs in self.observers:
+                    obs.on_step(self, dt)
                 self.dt_prev = dt
                 self.last_cfl = cfl
-                if self.state.step % out["every"] == 0:
-                    self.record_row(dt, cfl, kinetic_energy)
+                if row_due:
+                    self.record_row(dt, cfl, kinetic_energy, max_div)
                 self._write_fields_if_due()
-                now = time.perf_counter()
-                if ((out["checkpoint_every"] and self.state.step % out["checkpoint_every"] == 0)
-                        or (out["checkpoint_wall_s"] and self._wall_due(now - last_checkpoint_wall,
-                                                                        out["checkpoint_wall_s"]))):
+                if checkpoint_due:
                     self.write_checkpoint()
                     last_checkpoint_wall = time.perf_counter()
+                if self.first_step_seconds is None:   # numba compiles during the first step: time it apart
+                    self.first_step_seconds = time.perf_counter() - wall0
+                    self.stepper.reset_timers()
+                    progress.restart_pace(self.state.step, self.state.t)
                 progress.update(self.state.step, self.state.t, dt, cfl, self.last_max_divergence,
                                 time.perf_counter() - wall0)
                 signum = self._agreed_signal(stop.signum)
@@ -365,8 +414,9 @@ class Simulation:
         return int(self.decomposition.allreduce_max(float(local)))
 
     def _stop_on_signal(self, signum: int) -> None:
-        """After a complete step: checkpoint, summary with status "interrupted", then RunInterrupted."""
-        self._record_last_row()
+        """After a complete step: checkpoint, summary with status "interrupted", then RunInterrupted.  No
+        off-schedule time-series row is added, so that the restarted run's records equal the uninterrupted
+        run's."""
         self.write_checkpoint()
         self.timeseries.close()
         name = _signal_name(signum)
@@ -410,11 +460,15 @@ class Simulation:
         return summary
 
     def summary(self, status: str, reason: str | None = None) -> dict:
+        """The run's summary.  ``ns_per_cell_step`` and the stage times leave out this segment's first
+        step, whose wall time (``first_step_s``) holds the numba compilation."""
         steps, wall = self.steps_this_run, self.loop_wall_seconds()
-        ns = wall / (steps * self.cells) * 1e9 if steps else float("nan")
+        timed = steps - 1
+        first = self.first_step_seconds or 0.0
+        ns = (wall - first) / (timed * self.cells) * 1e9 if timed > 0 else float("nan")
         stage_ns = {}
         for name, seconds in getattr(self.stepper, "stage_seconds", {}).items():
-            stage_ns[name] = seconds / (steps * self.cells) * 1e9 if steps else float("nan")
+            stage_ns[name] = seconds / (timed * self.cells) * 1e9 if timed > 0 else float("nan")
         with np.errstate(all="ignore"):
             ke = float(self.stepper.kinetic_energy(self.state))
             div = float(self.stepper.max_divergence(self.state))
@@ -426,6 +480,7 @@ class Simulation:
             "last_dt": self.dt_prev,
             "last_cfl": self.last_cfl, "kinetic_energy": ke, "max_divergence": div,
             "ns_per_cell_step": ns, "stage_ns_per_cell_step": stage_ns,
+            "first_step_s": self.first_step_seconds,
         }
         if reason is not None:
             out["reason"] = reason

@@ -93,8 +93,8 @@ def test_restart_of_another_case_refused(tmp_path):
 def test_nan_guard_keeps_last_good_checkpoint(tmp_path):
     sim = Simulation(case_with(output={"checkpoint_every": 5}, time={"steps": 20}), tmp_path, progress="none")
 
-    def poison(s):
-        if s.state.step == 12:
+    def poison(s):   # observers see a state that passed the guards; the next step carries the NaN
+        if s.state.step == 11:
             s.state.u[3, 4, 1] = np.nan
 
     sim.observers.append(StepCallback(poison))
@@ -103,6 +103,8 @@ def test_nan_guard_keeps_last_good_checkpoint(tmp_path):
     arrays, attrs = checkpoint_arrays(tmp_path / "checkpoint.h5")
     assert attrs["step"] == 10
     assert all(np.isfinite(a).all() for a in arrays.values())
+    _, previous = checkpoint_arrays(tmp_path / "checkpoint.prev.h5")   # the one before is kept too
+    assert previous["step"] == 5
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["status"] == "diverged" and summary["final_step"] == 12
     # the kept checkpoint restarts cleanly

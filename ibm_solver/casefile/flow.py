@@ -243,6 +243,12 @@ TIME_SPECS = {
     "dt": Spec(float, None, lo=0.0, lo_open=True, doc="fixed time step (instead of cfl)"),
     "dt_max": Spec(float, None, lo=0.0, lo_open=True, doc="upper bound of the adaptive dt"),
     "period": Spec(float, None, lo=0.0, lo_open=True, doc="period of the motion, for t/T in progress"),
+    "dt_floor": Spec(float, 1e-3, lo=0.0, lo_open=True, hi=1.0, hi_open=True,
+                     doc="an adaptive dt below this fraction of the run's mean dt stops the run (diverged)"),
+    "max_divergence": Spec(float, 1e-6, lo=0.0, lo_open=True,
+                           doc="max |div u - q| above this (case units) stops the run (diverged)"),
+    "max_energy_factor": Spec(float, 100.0, lo=1.0,
+                              doc="kinetic energy above this factor x (1/2) V^2 x domain volume stops the run"),
 }
 
 

@@ -19,6 +19,9 @@ def add_parser(subparsers):
                    help="case file (default: the bundled short flapping-wing run, ibm_solver/cases/beetle_default.toml)")
     p.add_argument("--out", help="output directory (default: runs/<case name>)")
     p.add_argument("--restart", action="store_true", help="continue from OUT/checkpoint.h5")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the run already in OUT (its outputs are deleted first); without it a run "
+                        "into a directory holding one is refused")
     p.add_argument("--progress", choices=("auto", "bar", "line", "none"), default="auto",
                    help="progress display (default: a bar on a terminal, log lines otherwise)")
     p.add_argument("--dims", help="MPI process grid P1xP2 (P1 * P2 = ranks; default: the most balanced "
@@ -44,20 +47,21 @@ def bundled_case_path(name: str = DEFAULT_CASE) -> Path:
 
 def run(args) -> int:
     from ..casefile.loader import load_case
-    from ..logging_setup import log_level, setup_logging
+    from ..logging_setup import attach_log_file, log_level, setup_logging
     from ..simulation import Simulation
 
     from ..ns.parallel import world_rank, world_size
 
     rank, size = world_rank(), world_size()   # from the launcher's environment: no mpi4py import here
-    setup_logging(rank=rank, size=size, level=log_level(args))
+    setup_logging(rank=rank, size=size, level=log_level(args), buffer=True)
     dims = parse_dims(getattr(args, "dims", None))
     path = Path(args.case) if args.case else bundled_case_path()
     case = load_case(path)
     out_dir = Path(args.out) if args.out else Path("runs") / case.name
-    if rank == 0:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    setup_logging(rank=rank, size=size, level=log_level(args), log_file=out_dir / "run.log" if rank == 0 else None)
     logger.info("case %s (%s) -> %s%s", case.name, path, out_dir, f" on {size} MPI ranks" if size > 1 else "")
-    Simulation(case, out_dir, restart=args.restart, progress=args.progress, dims=dims).run()
+    # everything is validated (case, bodies, output directory) before the first file is written
+    sim = Simulation(case, out_dir, restart=args.restart, progress=args.progress, dims=dims,
+                     overwrite=args.overwrite)
+    attach_log_file(out_dir / "run.log", rank=rank, size=size)
+    sim.run()
     return 0

@@ -16,17 +16,21 @@ def _fsync_path(path: Path) -> None:
 
 
 @contextmanager
-def atomic_output(path):
+def atomic_output(path, keep_previous=None):
     """Yield a temporary path next to ``path``; on normal exit fsync it and rename it over ``path``.
 
     The caller writes and closes the temporary file inside the ``with`` block.  If the block raises
     (or the process dies), ``path`` is untouched; the temporary file is removed when possible.
+    ``keep_previous``: a path that receives the file ``path`` held before (a rotation of two: a crash at
+    any moment leaves at least one complete file of the two).
     """
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
     try:
         yield tmp
         _fsync_path(tmp)
+        if keep_previous is not None and path.exists():
+            os.replace(path, keep_previous)
         os.replace(tmp, path)
     except BaseException:
         try:

@@ -6,7 +6,8 @@ Contents (global arrays, so a checkpoint does not depend on the number of ranks 
   /run             attributes of the run loop's schedules (snapshot count, next output index, ...)
   attributes       t, step, dt_prev (the last step's dt), fingerprint (of the case's grid/physics
                    sections), grid_shape (nx, ny, nz), format_version, case_name
-Written by the root rank after a gather, atomically (temporary file, fsync, rename).
+Written by the root rank after a gather, atomically (temporary file, fsync, rename); the checkpoint it
+replaces is kept as ``checkpoint.prev.h5``, so that two good checkpoints exist once two were written.
 """
 from __future__ import annotations
 
@@ -46,7 +47,8 @@ def write_checkpoint(path, decomposition, state, dt_prev: float, fingerprint: st
     if not decomposition.is_root:
         return
     grid = decomposition.grid
-    with atomic_output(path) as tmp:
+    path = Path(path)
+    with atomic_output(path, keep_previous=previous_path(path)) as tmp:
         with h5py.File(tmp, "w") as f:
             f.attrs["format_version"] = FORMAT_VERSION
             f.attrs["t"] = float(state.t)
@@ -124,6 +126,34 @@ def _read_root(path: Path, grid_shape, fingerprint: str):
 
 def _plain(v):
     return v.item() if isinstance(v, np.generic) else v
+
+
+def previous_path(path) -> Path:
+    """Where the checkpoint before the latest one is kept (``checkpoint.prev.h5``)."""
+    path = Path(path)
+    return path.with_name(path.stem + ".prev" + path.suffix)
+
+
+def _readable(path: Path) -> bool:
+    try:
+        with h5py.File(path, "r") as f:
+            return all(k in f.attrs for k in ("t", "step", "fingerprint")) and all(n in f for n in STATE_ARRAYS)
+    except OSError:
+        return False
+
+
+def restart_path(path) -> Path:
+    """The checkpoint a restart reads: ``path``, or the previous one when ``path`` is missing or
+    unreadable (a run killed while rotating them); ``path`` when neither is readable (the restart
+    then reports it)."""
+    path = Path(path)
+    if _readable(path):
+        return path
+    prev = previous_path(path)
+    if _readable(prev):
+        logger.warning("%s is missing or unreadable: restarting from the previous checkpoint %s", path, prev)
+        return prev
+    return path
 
 
 def checkpoint_time(path) -> float:

@@ -122,18 +122,26 @@ class BodyForcesObserver(Observer):
         for name, p in self.providers.items():
             cols.update({body_column_name(name, k): v for k, v in p.columns().items()})
         self.writer = TimeSeriesWriter(self.path, cols, restart_step=sim.restarted_from, flush_rows=200,
-                                       flush_seconds=30.0, enabled=sim.is_root)
+                                       flush_seconds=30.0, enabled=sim.is_root, attrs=sim.record_attrs)
         self.t_last = float(sim.state.t)
         if sim.restarted_from is not None:
             data = {}
             if sim.is_root:
-                self.writer.flush()
-                data = {name: read_body_forces(self.writer.file, name) for name in self.providers}
+                data = {name: self._read_back(name) for name in self.providers}
             dec = sim.decomposition
             if dec.size > 1:
                 data = dec.bcast(data)
             for name, p in self.providers.items():
                 p.restore(data[name])
+
+    def _read_back(self, body: str) -> dict:
+        """The rows kept on a restart: the shared columns and one body's, by column name."""
+        data = {k: self.writer.column(k) for k in SHARED_COLUMNS}
+        prefix = body_column_name(body, "")
+        for name in self.writer.columns:
+            if name.startswith(prefix):
+                data[name[len(prefix):]] = self.writer.column(name)
+        return data
 
     def on_step(self, sim, dt: float) -> None:
         records = sim.solver.forcing.forces.last_records
