@@ -1,0 +1,56 @@
+"""A run that kills itself (SIGKILL) at a chosen point, for tests/test_crash.py.
+
+    python crash_child.py CASE OUT MODE STEP [--restart]
+
+MODE: ``none`` (run to the end), ``rotation`` (between the two renames of the checkpoint rotation at the
+checkpoint of step STEP: the old checkpoint is already checkpoint.prev.h5 and the new one not yet in
+place), ``records`` (while timeseries.h5 is being rewritten, at the first flush after step STEP, its
+temporary file half written).
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import signal
+import sys
+
+import h5py
+
+from ibm_solver.casefile.loader import load_case
+from ibm_solver.io import atomic, timeseries
+from ibm_solver.simulation import Simulation
+
+
+def die() -> None:
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def main() -> int:
+    case_path, out, mode, step = sys.argv[1], Path(sys.argv[2]), sys.argv[3], int(sys.argv[4])
+    restart = "--restart" in sys.argv
+    sim = Simulation(load_case(case_path), out, restart=restart, progress="none")
+    if mode == "rotation":
+        real_replace = os.replace
+
+        def replace(src, dst):
+            real_replace(src, dst)
+            if Path(dst).name == "checkpoint.prev.h5" and sim.state.step >= step:
+                die()
+        atomic.os.replace = replace
+    elif mode == "records":
+        real_write = timeseries.TimeSeriesWriter._write
+
+        def write(writer):
+            if writer.path.name == "timeseries.h5" and sim.state.step >= step:
+                tmp = writer.path.with_name(writer.path.name + ".tmp")
+                with h5py.File(tmp, "w") as f:     # a torn temporary file, then death
+                    f["t"] = [0.0]
+                die()
+            real_write(writer)
+        timeseries.TimeSeriesWriter._write = write
+    sim.run()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
