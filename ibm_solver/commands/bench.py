@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import json
 import logging
+
+from . import plain_text
 import math
 import os
 import resource
@@ -63,7 +65,7 @@ def traffic_model(two_d: bool = False) -> dict:
 
 
 def add_parser(subparsers):
-    p = subparsers.add_parser("bench", help="benchmark the flow solver (ns per cell per step)", description=__doc__)
+    p = subparsers.add_parser("bench", help="benchmark the flow solver (ns per cell per step)", description=plain_text(__doc__))
     p.add_argument("--cells", type=int, default=3_000_000, help="approximate number of cells (default 3e6)")
     p.add_argument("--steps", type=int, default=5, help="timed time steps (default 5)")
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")

@@ -11,12 +11,14 @@ from __future__ import annotations
 import json
 import logging
 
+from . import plain_text
+
 logger = logging.getLogger(__name__)
 
 
 def add_parser(subparsers):
     p = subparsers.add_parser("compare", help="compare a flapping run with the quasi-steady model",
-                              description=__doc__)
+                              description=plain_text(__doc__))
     p.add_argument("run_dir", help="run directory of `ibm-solver run` (forces.h5, summary.json, downwash.h5)")
     p.add_argument("--case", help="case file (default: RUNDIR/case.toml or summary.json's case_source)")
     p.add_argument("--out", help="report directory (default: RUNDIR)")

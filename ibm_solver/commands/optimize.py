@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import json
 import logging
+
+from . import plain_text
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +20,7 @@ logger = logging.getLogger(__name__)
 
 def add_parser(subparsers):
     p = subparsers.add_parser("optimize", help="minimum-power motion or shape (quasi-steady model)",
-                              description=__doc__)
+                              description=plain_text(__doc__))
     p.add_argument("case", help="case file with [fluid], [wing], [kinematics] (optionally [model], [optimize])")
     p.add_argument("--vary", required=True, choices=("motion", "shape"), help="what to optimize")
     p.add_argument("--objective", required=True, choices=("aero", "mech"),
@@ -104,13 +106,22 @@ def _write(out: Path, problem, result, report, base, opt, shape_map) -> list:
 
 def run(args) -> int:
     from ..errors import CaseError
+    from ..io.run_dir import check_writable_dir
     from ..logging_setup import log_level, setup_logging
     from ..quasisteady.optimize import PowerProblem, check_feasible, optimize, shape_map
     from .qs import load_config
 
     setup_logging(level=logging.WARNING if args.json else log_level(args))
+    if args.seed < 0:
+        raise CaseError("--seed", f"got {args.seed}; allowed: an integer >= 0")
     cfg = load_config(args.case)
+    out = Path(args.out) if args.out else Path("runs") / f"{Path(args.case).stem}_optimize_{args.vary}_{args.objective}"
+    if not args.no_files:
+        check_writable_dir(out)   # before the search, which takes minutes
     o = cfg.optimize
+    points = o.shape_map_points if args.map_points is None else args.map_points
+    if points < 0 or points == 1:
+        raise CaseError("--map-points", f"got {points}; allowed: 0 (no map) or >= 2")
     problem = PowerProblem(cfg, args.vary, args.objective, {n: (lo, hi) for n, lo, hi in o.bounds})
     logger.info("optimize %s for mean %s power: %d parameters, population %d x %d, <= %d generations, seed %d",
                 args.vary, args.objective, len(problem.names), o.population, len(problem.names), o.generations,
@@ -126,15 +137,11 @@ def run(args) -> int:
     base = _summary(problem, problem.case_parameters())
     opt = _summary(problem, result.x)
     report = _report(problem, result, base[1], opt[1])
-    points = o.shape_map_points if args.map_points is None else args.map_points
-    if points < 0 or points == 1:
-        raise CaseError("--map-points", f"got {points}; allowed: 0 (no map) or >= 2")
     smap = None
     if args.vary == "shape" and points >= 2 and not args.no_files:
         smap = shape_map(cfg, points)
         report["shape_map_evaluations"] = int(smap["evaluations"])
     if not args.no_files:
-        out = Path(args.out) if args.out else Path("runs") / f"{Path(args.case).stem}_optimize_{args.vary}_{args.objective}"
         report["files"] = [str(f) for f in _write(out, problem, result, report, base, opt, smap)]
     if args.json:
         print(json.dumps(report, indent=2))

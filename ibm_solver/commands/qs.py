@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import json
 import logging
+
+from . import plain_text
 from pathlib import Path
 import time
 
@@ -17,7 +19,7 @@ logger = logging.getLogger(__name__)
 
 
 def add_parser(subparsers):
-    p = subparsers.add_parser("qs", help="quasi-steady blade-element model of a case", description=__doc__)
+    p = subparsers.add_parser("qs", help="quasi-steady blade-element model of a case", description=plain_text(__doc__))
     p.add_argument("case", help="case file with [fluid], [wing], [kinematics] (and optionally [model])")
     p.add_argument("--downwash", choices=("none", "steady", "iterative", "sawtooth"),
                    help="downwash model (default: [model] downwash, else steady)")
@@ -174,12 +176,16 @@ def write_outputs(out: Path, model, result, summary, info, downwash, k) -> list:
 
 def run(args) -> int:
     from ..errors import CaseError
+    from ..io.run_dir import check_writable_dir
     from ..logging_setup import log_level, setup_logging
     from ..quasisteady.analysis import analyse, build_model, evaluate_case
     from ..quasisteady.baseline import wang2016_model
 
     setup_logging(level=logging.WARNING if args.json else log_level(args))
     cfg = load_config(args.case)
+    out = Path(args.out) if args.out else Path("runs") / f"{Path(args.case).stem}_qs"
+    if not args.no_files:
+        check_writable_dir(out)   # before any work
     downwash = args.downwash or cfg.model.downwash
     k = cfg.model.k if args.k is None else args.k
     if not 0.0 <= k <= 1.0:
@@ -201,7 +207,6 @@ def run(args) -> int:
     d["model"] = {"strips": model.n_s, "samples": model.n_t, "coefficients": model.coefficients.name,
                   "frequency_Hz": model.kinematics.frequency, "period_evaluation_ms": timing}
     if not args.no_files:
-        out = Path(args.out) if args.out else Path("runs") / f"{Path(args.case).stem}_qs"
         files = write_outputs(out, model, result, summary, info, downwash, k)
         d["files"] = [str(f) for f in files]
         logger.info("wrote %d files to %s", len(files), out)

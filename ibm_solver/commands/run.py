@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import importlib.resources
 import logging
+
+from . import plain_text
 from pathlib import Path
 
 logger = logging.getLogger(__name__)
@@ -14,7 +16,7 @@ DEFAULT_CASE = "beetle_default.toml"
 
 
 def add_parser(subparsers):
-    p = subparsers.add_parser("run", help="run a flow case", description=__doc__)
+    p = subparsers.add_parser("run", help="run a flow case", description=plain_text(__doc__))
     p.add_argument("case", nargs="?",
                    help="case file (default: the bundled short flapping-wing run, ibm_solver/cases/beetle_default.toml)")
     p.add_argument("--out", help="output directory (default: runs/<case name>)")

@@ -78,6 +78,24 @@ def find_case_file(run_dir: Path, summary: dict, case_path=None) -> Path:
                               f"summary.json case_source = {summary.get('case_source')!r}); pass --case")
 
 
+def check_same_run(run_dir: Path, summary: dict, case) -> None:
+    """CaseError unless summary.json, the record files and the case all come from one case (their
+    fingerprints agree): a directory holding the outputs of two runs is refused."""
+    prints = {"the case file": case.fingerprint}
+    if summary.get("fingerprint"):
+        prints["summary.json"] = summary["fingerprint"]
+    for name in (FORCES_NAME, "timeseries.h5"):
+        path = run_dir / name
+        if path.exists():
+            with h5py.File(path, "r", locking=False) as f:
+                if "fingerprint" in f.attrs:
+                    prints[name] = str(f.attrs["fingerprint"])
+    if len(set(prints.values())) > 1:
+        listed = ", ".join(f"{k} {v[:12]}" for k, v in prints.items())
+        raise CaseError(str(run_dir), f"holds outputs of different cases (fingerprints: {listed}); allowed: the "
+                                      f"directory of one run (rerun with --overwrite, or pass --case)")
+
+
 def load_run(run_dir, case_path=None) -> RunData:
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -92,6 +110,7 @@ def load_run(run_dir, case_path=None) -> RunData:
     path = run_dir / FORCES_NAME
     if not path.exists():
         raise CaseError(str(run_dir), f"no {FORCES_NAME}: not a flapping run directory (or nothing written yet)")
+    check_same_run(run_dir, summary, case)
     try:
         forces = read_body_forces(path, setup.body_name)
     except KeyError as e:

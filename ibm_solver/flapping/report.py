@@ -127,8 +127,11 @@ def _resolution_line(run) -> str:
 
 def write_report(run_dir, out_dir=None, case_path=None) -> dict:
     """Write compare.md, compare.json and the figures into ``out_dir`` (default RUNDIR); returns the numbers."""
+    from ..io.run_dir import check_writable_dir
+
     run = load_run(run_dir, case_path)
     out = Path(out_dir) if out_dir else Path(run_dir)
+    check_writable_dir(out, "--out" if out_dir else "run_dir")
     out.mkdir(parents=True, exist_ok=True)
     models = standard_models(run.case)
     periods = run.period_summaries()

@@ -34,17 +34,24 @@ def _nearest_existing(path: Path) -> Path:
     return p
 
 
+def check_writable_dir(out_dir, key: str = "--out") -> None:
+    """CaseError (``key``) unless ``out_dir`` is a directory that can be written, or can be made where it
+    is; writes nothing."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise CaseError(key, f"{out_dir} is a file; allowed: a directory, or a path where one can be made")
+    base = _nearest_existing(out_dir)
+    if not base.is_dir():
+        raise CaseError(key, f"{out_dir} lies under the file {base}; allowed: a path under directories")
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise CaseError(key, f"cannot write to {base} (permission denied or a read-only file system); "
+                             f"allowed: a writable directory")
+
+
 def check_run_dir(out_dir, *, restart: bool, overwrite: bool) -> None:
     """CaseError (key ``--out``) unless a run may write into ``out_dir``; writes nothing."""
     out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise CaseError("--out", f"{out_dir} is a file; allowed: a directory, or a path where one can be made")
-    base = _nearest_existing(out_dir)
-    if not base.is_dir():
-        raise CaseError("--out", f"{out_dir} lies under the file {base}; allowed: a path under directories")
-    if not os.access(base, os.W_OK | os.X_OK):
-        raise CaseError("--out", f"cannot write to {base} (permission denied or a read-only file system); "
-                                 f"allowed: a writable directory")
+    check_writable_dir(out_dir)
     if restart:
         if not out_dir.is_dir():
             raise CaseError("restart", f"{out_dir} does not exist; allowed: the directory of an earlier run of this case")
