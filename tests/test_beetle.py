@@ -57,7 +57,7 @@ def test_case_files_follow_the_spec_setup(name):
     case = load_case(CASES / f"{name}.toml")
     assert is_flapping_case(case)
     g = case["grid"]
-    assert [g[a]["range"] for a in "xyz"] == [ref["domain_x"], ref["domain_y"], ref["domain_z"]]
+    assert [list(g[a]["range"]) for a in "xyz"] == [ref["domain_x"], ref["domain_y"], ref["domain_z"]]
     assert case["boundary"]["z_low"]["kind"] == "symmetry"
     assert all(case["boundary"][f]["kind"] == "wall" for f in ("x_low", "x_high", "y_low", "y_high", "z_high"))
     assert case["wing"].wing.root_offset == ref["root_offset"]

@@ -39,7 +39,7 @@ def with_change(path: str, value, base=GOOD):
 
 def test_good_case_fills_defaults_and_builds_grid():
     case = case_from_dict(GOOD)
-    assert case["boundary"]["x_low"] == {"kind": "wall", "velocity": [0.0, 0.0, 0.0]}
+    assert case["boundary"]["x_low"] == {"kind": "wall", "velocity": (0.0, 0.0, 0.0)}   # read-only: tuples
     assert case["boundary"]["z_low"] == {"kind": "periodic"}
     assert case["time"]["cfl"] == 1.0 and case["time"]["adaptive"]
     grid = build_grid(case["grid"])

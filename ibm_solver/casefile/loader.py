@@ -14,6 +14,7 @@ import json
 import logging
 from pathlib import Path
 import tomllib
+from types import MappingProxyType
 from typing import Any, Callable, Iterable, Mapping
 
 from ..errors import CaseError
@@ -77,7 +78,8 @@ def _validate_case_section(case: Mapping[str, Any]) -> Mapping[str, Any]:
 
 @dataclass(frozen=True)
 class Case:
-    """A validated case: ``sections[name]`` holds each section as its owner validated it.
+    """A validated case: ``sections[name]`` holds each section as its owner validated it, read-only
+    (:func:`frozen`): solver objects are made from it by :func:`ibm_solver.assembly.build_solver`.
 
     ``raw`` is the parsed TOML, ``source`` the file path (or a label), ``fingerprint`` a SHA-256 hex
     digest of the sections that define the grid and the physics (everything but [case], [time], [output]).
@@ -140,7 +142,17 @@ def case_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Case:
             sections.update(flow.load_case_section(data, default_name=stem))
         else:
             sections.update(validator(data))
-    return Case(sections=sections, raw=data, source=source, fingerprint=fingerprint(sections, data))
+    return Case(sections=frozen(sections), raw=data, source=source, fingerprint=fingerprint(sections, data))
+
+
+def frozen(value):
+    """A read-only copy of validated data: mappings become read-only mappings, lists tuples (other
+    values, frozen dataclasses included, are kept)."""
+    if isinstance(value, Mapping):
+        return MappingProxyType({k: frozen(v) for k, v in value.items()})
+    if isinstance(value, (list, tuple)):
+        return tuple(frozen(v) for v in value)
+    return value
 
 
 def parse_toml(text: str, source: str) -> dict:
