@@ -7,6 +7,7 @@ The validated sections are plain dicts (JSON-serialisable, so that the case fing
 from __future__ import annotations
 
 import logging
+import math
 import os
 from typing import Any, Mapping
 
@@ -54,12 +55,14 @@ def _increasing_pair(v) -> str | None:
     return None if v[0] < v[1] else f"needs lower < upper, got {v!r}"
 
 
+MAX_AXIS_CELLS = 1_000_000   # cells along one axis, any kind
+
 _RANGE = Spec(list, REQUIRED, lo=-1e12, hi=1e12, length=2, check=_increasing_pair, doc="[lower, upper] domain edges")
 AXIS_SPECS = {
     "uniform": {
         "kind": Spec(str),
         "range": _RANGE,
-        "cells": Spec(int, REQUIRED, lo=1, hi=1_000_000, doc="number of cells"),
+        "cells": Spec(int, REQUIRED, lo=1, hi=MAX_AXIS_CELLS, doc="number of cells"),
         "periodic": Spec(bool, False),
     },
     "stretched": {
@@ -102,6 +105,10 @@ def _check_axis(axis_name: str, table) -> dict:
             raise CaseError(f"{key}.fine", f"must lie inside range [{lo}, {hi}], got [{a}, {b}]")
         if spec["delta"] > b - a:
             raise CaseError(f"{key}.delta", f"must be at most the fine-box width {b - a}, got {spec['delta']}")
+        cells = _stretched_cells(spec)
+        if cells > MAX_AXIS_CELLS:   # before any node array is made: a tiny delta would exhaust memory
+            raise CaseError(f"{key}.delta", f"got {spec['delta']!r}: about {cells:.3g} cells along {axis_name}; "
+                            f"allowed: a delta giving at most {MAX_AXIS_CELLS} cells per axis")
     elif kind == "nodes":
         nodes = spec["nodes"]
         if len(nodes) < 2:
@@ -111,6 +118,20 @@ def _check_axis(axis_name: str, table) -> dict:
                 raise CaseError(f"{key}.nodes[{i}]", f"spacing must be positive: nodes must be strictly "
                                 f"increasing, got {nodes[i - 1]!r} then {nodes[i]!r}")
     return spec
+
+
+def _stretched_cells(spec: Mapping[str, Any]) -> float:
+    """The number of cells :func:`~ibm_solver.ns.grid.stretched_nodes` makes for a stretched axis,
+    estimated without making them (the fine box, and the geometric count of each side)."""
+    lo, hi = spec["range"]
+    a, b = spec["fine"]
+    delta, ratio = spec["delta"], spec["ratio"]
+    cells = math.ceil((b - a) / delta - 1e-9)
+    for length in (a - lo, hi - b):
+        if length > 0.0:
+            cells += length / delta if ratio == 1.0 else \
+                math.log1p(length * (ratio - 1.0) / (delta * ratio)) / math.log(ratio)
+    return cells
 
 
 def axis_nodes(spec: Mapping[str, Any]):
@@ -247,7 +268,7 @@ TIME_SPECS = {
                      doc="an adaptive dt below this fraction of the run's mean dt stops the run (diverged)"),
     "max_divergence": Spec(float, 1e-6, lo=0.0, lo_open=True,
                            doc="max |div u - q| above this (case units) stops the run (diverged)"),
-    "max_energy_factor": Spec(float, 100.0, lo=1.0,
+    "max_energy_factor": Spec(float, 10.0, lo=1.0,
                               doc="kinetic energy above this factor x (1/2) V^2 x domain volume stops the run"),
 }
 
