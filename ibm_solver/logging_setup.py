@@ -9,6 +9,7 @@ import logging
 import sys
 
 _HANDLER_TAG = "_ibm_solver_handler"
+_HELD_LEVEL = "_ibm_solver_held_level"   # a terminal handler's level while the start of a run is held back
 
 
 class _RankFilter(logging.Filter):
@@ -73,6 +74,15 @@ def attach_log_file(log_file, rank: int = 0, size: int = 1) -> None:
     buffers = [h for h in root.handlers if isinstance(h, _Buffer)]
     for h in buffers:
         root.removeHandler(h)
+    for h in root.handlers:   # the terminal gets the held-back lines, then everything at its level
+        level = getattr(h, _HELD_LEVEL, None)
+        if level is not None:
+            for buf in buffers:
+                for record in buf.records:
+                    if level <= record.levelno < logging.WARNING and h.filter(record):
+                        h.handle(record)
+            h.setLevel(level)
+            delattr(h, _HELD_LEVEL)
     if rank != 0:
         return
     fh = _file_handler(log_file, rank, size)
@@ -107,7 +117,12 @@ def setup_logging(rank: int = 0, size: int = 1, level: int = logging.INFO, log_f
     root.addHandler(handler)
     if log_file is not None and rank == 0:
         root.addHandler(_file_handler(log_file, rank, size))
-    elif buffer and rank == 0:
+    elif buffer:
+        # until attach_log_file: the terminal shows warnings and errors only (a refused run prints its one
+        # error line), the rest is kept and shown then
+        if level < logging.WARNING:
+            setattr(handler, _HELD_LEVEL, level)
+            handler.setLevel(logging.WARNING)
         buf = _Buffer()
         buf.addFilter(_RankFilter(rank, size))
         root.addHandler(buf)

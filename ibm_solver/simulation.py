@@ -401,9 +401,10 @@ class Simulation:
         self.timeseries.close()
         self._finish_observers("completed")
         summary = self.write_summary("completed")
-        logger.info("done: %d steps in %.1f s (%.1f ns/cell/step), t = %.6g, KE = %.6g, max|div| = %.2e",
-                    self.steps_this_run, self.wall_seconds, summary["ns_per_cell_step"], self.state.t,
-                    summary["kinetic_energy"], summary["max_divergence"])
+        ns = summary["ns_per_cell_step"]
+        logger.info("done: %d steps in %.1f s (%s ns/cell/step after the first step), t = %.6g, KE = %.6g, "
+                    "max|div| = %.2e", self.steps_this_run, self.wall_seconds, "-" if ns is None else f"{ns:.1f}",
+                    self.state.t, summary["kinetic_energy"], summary["max_divergence"])
         return summary
 
     def _agreed_signal(self, signum: int | None) -> int:

@@ -11,7 +11,7 @@ import math
 from typing import Mapping
 
 from ..errors import CaseError
-from .schema import Spec, check_table, require_section
+from .schema import Spec, check_table, check_value, require_section
 
 #: Top-level sections this module owns (``model`` and ``optimize`` are optional).
 SECTIONS = ("fluid", "wing", "kinematics", "model", "optimize")
@@ -170,8 +170,18 @@ def _bounds(table: Mapping) -> tuple:
         if name not in _BOUND_NAMES:
             raise CaseError(key, "unknown parameter; allowed: " + ", ".join(_BOUND_NAMES))
         v = check_table_value(key, v)
+        for i, end in enumerate(v):   # both ends within the parameter's own range: the search evaluates them
+            check_value(f"{key}[{i}]", end, _bound_spec(name))
         out.append((name, float(v[0]), float(v[1])))
     return tuple(out)
+
+
+def _bound_spec(name: str) -> Spec:
+    """The range a parameter of [optimize] bounds may take: that of its [kinematics] or planform key."""
+    if name == "r1":
+        from ..wing import R1_MAX
+        return Spec(float, lo=0.0, hi=R1_MAX, lo_open=True, hi_open=True, doc="beta planform r1")
+    return _KIN_BW.get(name) or _BETA[name]
 
 
 def check_table_value(key, v):

@@ -220,6 +220,8 @@ def run(args) -> int:
         raise CaseError("--cells", f"got {args.cells}; allowed: an integer >= 64")
     if args.steps < 1:
         raise CaseError("--steps", f"got {args.steps}; allowed: an integer >= 1")
+    from ..casefile.flow import check_memory
+    check_memory(args.cells, key="--cells")   # the option that sets the grid, before the case is made
     result = run_benchmark(args.cells, args.steps, plate=getattr(args, "plate", False))
     if world_rank() != 0:   # under mpiexec: rank 0 reports (its stage timers and memory)
         return 0

@@ -54,6 +54,11 @@ def run(args) -> int:
 
     from ..ns.parallel import world_rank, world_size
 
+    from ..errors import CaseError
+
+    if args.restart and args.overwrite:
+        raise CaseError("--overwrite", "cannot be combined with --restart (a restart continues the run in OUT; "
+                                       "--overwrite deletes it); allowed: one of the two")
     rank, size = world_rank(), world_size()   # from the launcher's environment: no mpi4py import here
     setup_logging(rank=rank, size=size, level=log_level(args), buffer=True)
     dims = parse_dims(getattr(args, "dims", None))

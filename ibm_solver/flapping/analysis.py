@@ -87,9 +87,12 @@ def check_same_run(run_dir: Path, summary: dict, case) -> None:
     for name in (FORCES_NAME, "timeseries.h5"):
         path = run_dir / name
         if path.exists():
-            with h5py.File(path, "r", locking=False) as f:
-                if "fingerprint" in f.attrs:
-                    prints[name] = str(f.attrs["fingerprint"])
+            try:
+                with h5py.File(path, "r", locking=False) as f:
+                    if "fingerprint" in f.attrs:
+                        prints[name] = str(f.attrs["fingerprint"])
+            except OSError as e:
+                raise CaseError(str(path), f"cannot read it as HDF5 ({e}); allowed: the file a run wrote") from None
     if len(set(prints.values())) > 1:
         listed = ", ".join(f"{k} {v[:12]}" for k, v in prints.items())
         raise CaseError(str(run_dir), f"holds outputs of different cases (fingerprints: {listed}); allowed: the "
@@ -115,6 +118,8 @@ def load_run(run_dir, case_path=None) -> RunData:
         forces = read_body_forces(path, setup.body_name)
     except KeyError as e:
         raise CaseError(str(path), str(e.args[0])) from None
+    except OSError as e:
+        raise CaseError(str(path), f"cannot read it as HDF5 ({e}); allowed: the file a run wrote") from None
     ok = np.isfinite(forces.get("C_L", np.zeros(0)))
     forces = {k: v[ok] for k, v in forces.items()}
     downwash = {}
