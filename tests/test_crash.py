@@ -135,6 +135,19 @@ def test_kill_at_random_moments_then_restart_equals_uninterrupted(reference, tmp
     assert_same_outputs(full, out)
 
 
+def test_disk_full_at_a_checkpoint_is_one_line_exit_2_and_keeps_the_last_checkpoint(reference, tmp_path):
+    case, full = reference
+    out = tmp_path / "full_disk"
+    r = child(case, out, "enospc", 40)
+    assert r.returncode == 2, r.stderr[-2000:]
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "No space left on device" in lines[0] and "Traceback" not in r.stderr
+    with h5py.File(out / "checkpoint.h5", "r") as f:
+        assert f.attrs["step"] == 36                      # the last checkpoint before the full disk
+    finish(case, out)                                     # space again: --restart completes the run
+    assert_same_outputs(full, out)
+
+
 @pytest.mark.parametrize("mode, step", [("rotation", 40), ("records", 50)])
 def test_kill_inside_a_checkpoint_or_a_record_write(reference, tmp_path, mode, step):
     case, full = reference

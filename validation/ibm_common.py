@@ -127,7 +127,7 @@ def run_case(case, max_velocity: float = 1.0, every=None, initial=None, on_step=
         observers.append(StepCallback(lambda sim: on_step(sim.state, sim.solver.forcing, sim.grid)))
     if every:
         observers.append(_Progress(every))
-    sim = Simulation(case, out_dir, progress="none", observers=observers, body_transform=bodies)
+    sim = Simulation(case, out_dir, progress="none", observers=observers, body_transform=bodies, overwrite=True)
     logger.info("%s: grid %s (%d cells), dt %.4g -> %s", case.name, sim.grid.shape, sim.grid.cells, dt, out_dir)
     sim.run()
     wall = sim.wall_seconds / max(sim.steps_this_run, 1)
