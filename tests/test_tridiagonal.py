@@ -198,3 +198,32 @@ def _sweep_box(solution, ranges):
     out[:, 0] = out[:, -1] = 0.0
     out[0] = out[-1] = 0.0
     return out
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+@pytest.mark.parametrize("n", [1, 2, 3, 14])
+def test_shifted_lines_match_the_reference(periodic, n):
+    """Lines along the last axis of a (na, nb, n) array, diagonal shifted by lam_a[p] + lam_b[q]
+    (the Poisson solver's z lines); several tiles and chunks, a partial last tile."""
+    from ibm_solver.ns.tridiagonal import solve_shifted_lines
+    rng = np.random.default_rng(20 + n + 100 * periodic)
+    na, nb, tile = 5, 37, 16
+    lower, diag, upper = _coefficients(rng, n)
+    lam_a, lam_b = rng.uniform(-0.3, 0.3, na), rng.uniform(-0.3, 0.3, nb)
+    c = rng.standard_normal((na, nb, n))
+    original = c.copy()
+    tiles = np.empty((3, (3 * n + 1) * tile))
+    solve_shifted_lines(c, lam_a, lam_b, lower, diag, upper, periodic, tiles, tile)
+
+    def pad(a):   # rows 0..n-1 as the rows 1..n of a halo line
+        return np.concatenate(([0.0], a, [0.0]))
+
+    worst = 0.0
+    for p in range(na):
+        for q in range(nb):
+            shifted = diag + lam_a[p] + lam_b[q]
+            ref = _reference_line(pad(lower), pad(shifted), pad(upper), pad(original[p, q]), 1, n, periodic, None)
+            worst = max(worst, np.max(np.abs(c[p, q] - ref)) / max(1.0, np.max(np.abs(ref))))
+    assert worst < 1e-12
+    with pytest.raises(ValueError):
+        solve_shifted_lines(c, lam_a, lam_b, lower, diag, upper, periodic, tiles[:, :-1], tile)

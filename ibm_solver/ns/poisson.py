@@ -10,8 +10,9 @@ return the solution with zero volume-weighted mean.
   operators of x and y are diagonalized (``A = D^-1/2 Q diag(lam) Q^T D^1/2`` with ``D = diag(dc)``;
   ``Q`` from the symmetric ``D^-1/2 K D^-1/2``), x and y are transformed by dense BLAS products,
   and each (x-mode, y-mode) pair leaves a tridiagonal system along z, ``A_z + lam_x + lam_y``,
-  solved in tiles of lines.  The one singular line (both modes constant) is solved with the
-  precomputed pseudo-inverse of ``A_z``, which also removes the mean and fixes the constant.
+  solved in tiles of lines by :func:`ibm_solver.ns.tridiagonal.solve_shifted_lines`.  The one
+  singular line (both modes constant) is solved with the precomputed pseudo-inverse of ``A_z``,
+  which also removes the mean and fixes the constant.
 * :class:`SparsePoissonSolver`: assembled with scipy.sparse, one row pinned, factorized once by
   SuperLU.  The reference and test oracle.
 
@@ -33,15 +34,14 @@ import numba as nb
 import numpy as np
 import scipy.linalg
 import scipy.sparse
-
-from .blas_threads import openblas_thread_setters as _openblas_thread_setters
 import scipy.sparse.linalg
 
+from .blas_threads import openblas_thread_setters as _openblas_thread_setters
 from .grid import Axis, Grid
+from .tridiagonal import solve_shifted_lines
 
 logger = logging.getLogger(__name__)
 
-_JIT = dict(cache=True, error_model="numpy")
 _TILE = 16   # lines per tile in the z sweep
 
 
@@ -114,8 +114,6 @@ def axis_pseudo_inverse(axis: Axis) -> np.ndarray:
     inv[1:] = 1.0 / lam[1:]
     return np.ascontiguousarray(backward @ (inv[:, None] * forward))
 
-
-# --------------------------------------------------------------------------- direct solver
 
 # --------------------------------------------------------------------------- dense products
 
@@ -243,8 +241,8 @@ class DirectPoissonSolver:
                 mean = self._mean_scale * float(self._dz @ null_line)
                 logger.debug("Poisson rhs volume-weighted mean %.3e (%.3e of the local max|rhs|)", mean,
                              abs(mean) / max(float(np.max(np.abs(rhs_for_log))), 1e-300))
-        shifted_z_lines(c, self._lam_a, self._lam_b, self.z_lower, self.z_diag, self.z_upper,
-                        self.z_periodic, self._tiles, _TILE)
+        solve_shifted_lines(c, self._lam_a, self._lam_b, self.z_lower, self.z_diag, self.z_upper,
+                            self.z_periodic, self._tiles, _TILE)
         if self._owns_null_line:
             np.matmul(self.z_pseudo_inverse, self._null_line, out=c[0, 0, :])
 
@@ -255,11 +253,7 @@ class DirectPoissonSolver:
             return
         nx, ny, nz = self.shape
         b, c = self._b, self._c
-        if rhs.flags.c_contiguous and rhs.dtype == np.float64:
-            source = rhs
-        else:
-            np.copyto(c, rhs)
-            source = c
+        source = _contiguous(rhs, c)
         with self.products as mm:
             mm.left(self.forward_x, source.reshape(nx, ny * nz), b.reshape(nx, ny * nz))
             mm.stacked(self.forward_y, b, c)
@@ -273,11 +267,7 @@ class DirectPoissonSolver:
         t0, u0 = self._x_home
         a1, b1 = self._y_pencil
         c = self._c
-        if rhs.flags.c_contiguous and rhs.dtype == np.float64:
-            source = rhs
-        else:
-            np.copyto(t0, rhs)
-            source = t0
+        source = _contiguous(rhs, t0)
         with self.products as mm:
             mm.left(self.forward_x, source.reshape(nx, -1), u0.reshape(nx, -1))
             dec.transpose(u0, 0, a1, 1)
@@ -291,88 +281,12 @@ class DirectPoissonSolver:
         np.copyto(out[1:-1, 1:-1, 1:-1], t0)
 
 
-@nb.njit(parallel=True, **_JIT)
-def shifted_z_lines(c, lam_a, lam_b, lower, diag, upper, periodic, tiles, tile):
-    """Solve in place, for every line (p, q) of c (shape (na, nb, n), lines along the contiguous
-    last axis), ``lower[k] x[k-1] + (diag[k] + lam_a[p] + lam_b[q]) x[k] + upper[k] x[k+1] = c[k]``
-    (periodic: wrapping).  tiles: (chunks, (3 n + 1) * tile) scratch, one row per parallel chunk:
-    values, elimination factors, periodic correction and the shifts of ``tile`` lines, transposed
-    so that the inner loops run across lines.  A singular line (zero shift and singular rows)
-    gives non-finite values; the caller replaces it."""
-    na, nbl, n = c.shape
-    chunks = tiles.shape[0]
-    last = n - 2 if periodic else n - 1
-    span = tile * n
-    for chunk in nb.prange(chunks):
-        v = tiles[chunk, 0:span]
-        f = tiles[chunk, span:2 * span]
-        g = tiles[chunk, 2 * span:3 * span]
-        sh = tiles[chunk, 3 * span:3 * span + tile]
-        for p in range(chunk, na, chunks):
-            for q0 in range(0, nbl, tile):
-                w = min(tile, nbl - q0)
-                for b in range(w):
-                    sh[b] = lam_a[p] + lam_b[q0 + b]
-                    for k in range(n):
-                        v[k * tile + b] = c[p, q0 + b, k]
-                if periodic and n == 1:
-                    for b in range(w):
-                        v[b] /= lower[0] + diag[0] + upper[0] + sh[b]
-                else:
-                    _eliminate(v, f, g, sh, w, tile, lower, diag, upper, last, periodic)
-                    if periodic:
-                        _close_cycle(v, g, sh, w, tile, lower, diag, upper, last, n - 1)
-                for b in range(w):
-                    for k in range(n):
-                        c[p, q0 + b, k] = v[k * tile + b]
-
-
-@nb.njit(inline="always", **_JIT)
-def _eliminate(v, f, g, sh, w, tile, lower, diag, upper, last, periodic):
-    """Thomas sweeps over rows 0..last of w lanes; f: factors, g: periodic correction vector."""
-    a, d, u = lower[0], diag[0], upper[0]
-    cq = a + (u if last == 0 else 0.0)
-    for b in range(w):
-        rden = 1.0 / (d + sh[b])
-        f[b] = u * rden
-        v[b] *= rden
-        g[b] = -cq * rden
-    for k in range(1, last + 1):
-        o = k * tile
-        a, d, u = lower[k], diag[k], upper[k]
-        cq = u if k == last else 0.0
-        if periodic:
-            for b in range(w):
-                rden = 1.0 / (d + sh[b] - a * f[o - tile + b])
-                f[o + b] = u * rden
-                v[o + b] = (v[o + b] - a * v[o - tile + b]) * rden
-                g[o + b] = (-cq - a * g[o - tile + b]) * rden
-        else:
-            for b in range(w):
-                rden = 1.0 / (d + sh[b] - a * f[o - tile + b])
-                f[o + b] = u * rden
-                v[o + b] = (v[o + b] - a * v[o - tile + b]) * rden
-    for k in range(last - 1, -1, -1):
-        o = k * tile
-        for b in range(w):
-            v[o + b] -= f[o + b] * v[o + tile + b]
-        if periodic:
-            for b in range(w):
-                g[o + b] -= f[o + b] * g[o + tile + b]
-
-
-@nb.njit(inline="always", **_JIT)
-def _close_cycle(v, g, sh, w, tile, lower, diag, upper, last, h):
-    """Periodic lines: x = p + x_h g, with x_h from the last row."""
-    oh, ol = h * tile, last * tile
-    a, d, u = lower[h], diag[h], upper[h]
-    for b in range(w):
-        den = d + sh[b] + a * g[ol + b] + u * g[b]
-        v[oh + b] = (v[oh + b] - a * v[ol + b] - u * v[b]) / den
-    for k in range(last + 1):
-        o = k * tile
-        for b in range(w):
-            v[o + b] += g[o + b] * v[oh + b]
+def _contiguous(rhs, scratch):
+    """``rhs`` itself where it is C-contiguous float64, else its copy in ``scratch`` (same shape)."""
+    if rhs.flags.c_contiguous and rhs.dtype == np.float64:
+        return rhs
+    np.copyto(scratch, rhs)
+    return scratch
 
 
 # --------------------------------------------------------------------------- sparse reference

@@ -1,4 +1,4 @@
-"""Batched tridiagonal solves along one axis of a 3D halo-layout array.
+"""Batched tridiagonal solves (Thomas algorithm) along one axis of a 3D halo-layout array.
 
 Every line of the array along ``axis`` (all indices ``1..N`` of the two other axes) is solved for
 
@@ -12,11 +12,25 @@ with coefficients shared by all lines (1D arrays indexed by the array index alon
   (``x = p + x[hi] q``); the last row then gives ``x[hi]``.
 * ``fixed`` rows are identity rows (``x[m] = rhs[m]``) without coupling to their neighbours.
 
-Algorithm: Thomas elimination.  Without ``fixed`` the elimination factors are the same for every
-line and are computed once per call (O(n)).  With ``fixed`` they differ per line and are kept in
-``work``.  Along x and y the recurrence runs over the axis with the inner loop over the contiguous
-z index (vectorized); along z the lines are handled in tiles of ``_TILE`` lines, transposed into
-``work`` so that the inner loop runs across lines.
+The kernel family.  Both line kernels solve *lanes* of a 3D C-contiguous array ``x``: lane ``k`` of
+row ``m`` is ``x[m, j, k]``, so the lanes of one row are contiguous and the inner loops run across
+lanes (vectorized).  :func:`_lines_view` gives the halo-layout array in that form.
+
+* :func:`_shared_lines`: the elimination factors are the same for every lane; :func:`_factor`
+  computes them once per call (O(n)).
+* :func:`_own_lines`: every lane has its own factors, kept in ``work``; its rows are modified per
+  lane, either to identity rows by a mask (``fixed``) or by a shift of the diagonal (the z lines of
+  :mod:`ibm_solver.ns.poisson`, :func:`solve_shifted_lines`).
+
+Two layouts map the lines of the halo-layout array onto lanes:
+
+* :func:`_slab_lines`: lines along axis 0 or 1.  The lanes are the contiguous index k of one slab
+  (fixed j for axis 0, fixed i for axis 1).
+* :func:`_slab_tiles`: lines along the contiguous axis 2, in tiles of ``tile`` lines of one x-slab
+  copied (transposed) into ``work``.
+
+A line without fixed rows gives the same digits whichever kernel solves it.  ``add_to`` is added in
+the same pass: in the slabs as each row's value becomes final, in the tiles as they are copied back.
 
 ``work`` is a flat float64 scratch array of at least :func:`work_size` ``(rhs.shape)`` elements
 (see :func:`allocate_work`); passing one makes a call allocate nothing but O(1) objects.
@@ -33,8 +47,10 @@ _JIT = dict(cache=True, error_model="numpy")
 
 
 def work_size(shape: tuple[int, int, int]) -> int:
-    """Number of float64 elements ``work`` needs for a halo-layout array of ``shape``:
-    two field-sized slabs (per-line elimination factors, tiles) plus three 1D coefficient rows."""
+    """Number of float64 elements ``work`` needs for a halo-layout array of ``shape``: two
+    field-sized slabs (per-lane elimination factors or tiles; each slab of lines has its own region
+    of ``2 rows shape[2]`` elements, rows = shape[axis] along axes 0 and 1, shape[1] for the tiles
+    of axis 2) plus three 1D coefficient rows."""
     s0, s1, s2 = shape
     return 2 * s0 * s1 * s2 + 3 * (max(shape) + 2)
 
@@ -43,6 +59,8 @@ def allocate_work(shape: tuple[int, int, int]) -> np.ndarray:
     """A scratch array for :func:`solve_along_axis` on arrays of ``shape`` (flat float64)."""
     return np.empty(work_size(shape))
 
+
+# --------------------------------------------------------------------------- public entry points
 
 def solve_along_axis(axis: int, lower: np.ndarray, diag: np.ndarray, upper: np.ndarray,
                      rhs: np.ndarray, lo: int, hi: int, periodic: bool,
@@ -64,8 +82,7 @@ def solve_along_axis(axis: int, lower: np.ndarray, diag: np.ndarray, upper: np.n
     (rows lo..hi, lines 1..N) in the same pass, and ``rhs``'s rows lo..hi are then left unspecified
     (the solution or the right-hand side).  Used to fuse ``u += du`` into the last implicit sweep.
     """
-    if rhs.ndim != 3 or rhs.dtype != np.float64 or not rhs.flags.c_contiguous:
-        raise ValueError("rhs must be a C-contiguous 3D float64 array")
+    _check_rhs(rhs)
     if axis not in (0, 1, 2):
         raise ValueError(f"axis must be 0, 1 or 2, not {axis}")
     size = rhs.shape[axis]
@@ -74,62 +91,98 @@ def solve_along_axis(axis: int, lower: np.ndarray, diag: np.ndarray, upper: np.n
     lower = _coefficients(lower, size, "lower")
     diag = _coefficients(diag, size, "diag")
     upper = _coefficients(upper, size, "upper")
-    if work is None:
-        work = allocate_work(rhs.shape)
-    elif (work.ndim != 1 or work.dtype != np.float64 or not work.flags.c_contiguous
-          or work.size < work_size(rhs.shape)):
-        raise ValueError(f"work must be a flat float64 array of >= {work_size(rhs.shape)} elements")
-    accumulate = add_to is not None
-    if accumulate:
-        if (add_to.shape != rhs.shape or add_to.dtype != np.float64 or not add_to.flags.c_contiguous
-                or add_to is rhs):
-            raise ValueError("add_to must be a C-contiguous float64 array of rhs's shape, distinct from rhs")
-    else:
-        add_to = rhs
-    if fixed is not None:
-        if fixed.shape != rhs.shape or not fixed.flags.c_contiguous:
-            raise ValueError("fixed must be a C-contiguous array of rhs's shape")
-        if fixed.dtype == np.bool_:
-            fixed = fixed.view(np.uint8)
-        elif fixed.dtype != np.uint8:
-            raise ValueError("fixed must be bool or uint8")
+    work = _checked_work(work, rhs.shape)
+    target, accumulate = _checked_target(add_to, rhs)
+    mask, has_mask = _checked_mask(fixed, rhs)
+    s0, s1, s2 = rhs.shape
 
     if periodic and lo == hi:
-        _single_unknown(rhs, axis, lo, lower[lo] + diag[lo] + upper[lo],
-                        fixed if fixed is not None else _NO_MASK, fixed is not None)
+        strides = (s1 * s2, s2, 1)
+        a, b = (n for n in range(3) if n != axis)
+        _single_unknown(rhs.reshape(-1), lo * strides[axis], rhs.shape[a] - 2, strides[a], rhs.shape[b] - 2,
+                        strides[b], lower[lo] + diag[lo] + upper[lo], mask.reshape(-1), has_mask)
         if accumulate:
             box = [slice(1, n - 1) for n in rhs.shape]
             box[axis] = slice(lo, hi + 1)
             add_to[tuple(box)] += rhs[tuple(box)]
         return
-    last = hi - 1 if periodic else hi      # last row of the (reduced) tridiagonal system
-    tail = work[2 * rhs.size:]
-    n1 = size + 2
-    cp, inv, q = tail[:n1], tail[n1:2 * n1], tail[2 * n1:3 * n1]
-    d_hi = _factor(lower, diag, upper, lo, last, hi, periodic, cp, inv, q)
-    if fixed is None:
-        if axis == 0:
-            _lines_axis0(rhs, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi, add_to, accumulate)
-        elif axis == 1:
-            _lines_axis1(rhs, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi, add_to, accumulate)
-        else:
-            tile = min(_TILE, 2 * rhs.shape[1])
-            _lines_axis2(rhs, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi, work, tile,
-                         add_to, accumulate)
+    line, factors = _prepare(lower, diag, upper, lo, hi, periodic, work[2 * rhs.size:])
+    view = 0 if axis == 0 else 1
+    y, target = _lines_view(rhs, view), _lines_view(target, view)
+    if has_mask:
+        mask = _lines_view(mask, view)
+    if axis < 2:
+        _sweep_slabs(y, mask, has_mask, axis, rhs.shape[axis], line, factors, work, target, accumulate)
     else:
-        if axis == 0:
-            _fixed_axis0(rhs, fixed, lo, last, hi, periodic, lower, diag, upper, work, add_to, accumulate,
-                         cp, inv, q, d_hi)
-        elif axis == 1:
-            _fixed_axis1(rhs, fixed, lo, last, hi, periodic, lower, diag, upper, work, add_to, accumulate,
-                         cp, inv, q, d_hi)
-        else:
-            tile = max(1, min(_TILE_FIXED, (2 * rhs.shape[1]) // 3))
-            _fixed_axis2(rhs, fixed, lo, last, hi, periodic, lower, diag, upper, work, tile,
-                         add_to, accumulate, cp, inv, q, d_hi)
+        _sweep_tiles(y, s0, s1, mask, has_mask, line, factors, work, _tile_size(s1, has_mask), target,
+                     accumulate)
 
+
+def solve_along_axes12(y, z, rhs: np.ndarray, fixed: np.ndarray | None = None,
+                       work: np.ndarray | None = None, add_to: np.ndarray | None = None) -> None:
+    """Two sweeps in one pass over memory: :func:`solve_along_axis` along axis 1, then along axis 2.
+
+    ``y`` and ``z`` are ``(lower, diag, upper, lo, hi, periodic)`` of each sweep (as in
+    :func:`solve_along_axis`); ``fixed``, ``work`` and ``add_to`` as there (``add_to`` applies to the
+    axis-2 result).  Each x-slab ``rhs[i]`` is solved along y and then along z while it is in cache.
+    The result equals the two separate calls (same arithmetic).  A periodic axis needs ``lo < hi``.
+    """
+    _check_rhs(rhs)
+    work = _checked_work(work, rhs.shape)
+    prepared = []
+    for axis, (lower, diag, upper, lo, hi, periodic) in ((1, y), (2, z)):
+        size = rhs.shape[axis]
+        if not (1 <= lo <= hi <= size - 2) or (periodic and lo == hi):
+            raise ValueError(f"axis {axis}: need 1 <= lo <= hi <= {size - 2} (lo < hi if periodic), "
+                             f"got lo={lo}, hi={hi}")
+        lower = _coefficients(lower, size, "lower")
+        diag = _coefficients(diag, size, "diag")
+        upper = _coefficients(upper, size, "upper")
+        prepared.append(_prepare(lower, diag, upper, lo, hi, periodic, np.empty(3 * (size + 2))))
+    mask, has_mask = _checked_mask(fixed, rhs)
+    target, accumulate = _checked_target(add_to, rhs)
+    s0, s1, s2 = rhs.shape
+    y, target = _lines_view(rhs, 1), _lines_view(target, 1)
+    if has_mask:
+        mask = _lines_view(mask, 1)
+    _sweep_axes12(y, s0, s1, mask, has_mask, *prepared[0], *prepared[1], work, _tile_size(s1, has_mask),
+                  target, accumulate)
+
+
+def solve_shifted_lines(c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarray, lower: np.ndarray,
+                        diag: np.ndarray, upper: np.ndarray, periodic: bool, tiles: np.ndarray,
+                        tile: int) -> None:
+    """Solve in place, for every line (p, q) of ``c`` (C-contiguous float64, shape (na, nb, n),
+    lines along the contiguous last axis, no halo), the system
+
+        lower[k] x[k-1] + (diag[k] + lam_a[p] + lam_b[q]) x[k] + upper[k] x[k+1] = c[p, q, k],
+
+    k = 0..n-1 (periodic: wrapping, as in :func:`solve_along_axis`).  lower/diag/upper: float64
+    length n; lam_a (na,), lam_b (nb,): the per-line diagonal shifts.  ``tiles``: float64 scratch of
+    shape (chunks, (3 n + 1) tile), one row per parallel chunk of p (values, elimination factors,
+    periodic correction, shifts of ``tile`` lines).  A singular line (zero shift and singular
+    rows) gives non-finite values; the caller replaces it."""
+    if c.ndim != 3 or not c.flags.c_contiguous or c.dtype != np.float64:
+        raise ValueError("c must be a C-contiguous 3D float64 array")
+    na, nbl, n = c.shape
+    lower = _coefficients(lower, n, "lower")
+    diag = _coefficients(diag, n, "diag")
+    upper = _coefficients(upper, n, "upper")
+    lam_a, lam_b = _coefficients(lam_a, na, "lam_a"), _coefficients(lam_b, nbl, "lam_b")
+    if tiles.ndim != 2 or tiles.shape[1] < (3 * n + 1) * tile or not tiles.flags.c_contiguous:
+        raise ValueError(f"tiles must be a C-contiguous (chunks, >= {(3 * n + 1) * tile}) array")
+    line = (0, n - 2 if periodic else n - 1, n - 1, bool(periodic), lower, diag, upper)
+    _shifted_lines(c.reshape(na * nbl, 1, n), nbl, lam_a, lam_b, line, tiles, tile)
+
+
+# --------------------------------------------------------------------------- argument checks
 
 _NO_MASK = np.zeros((1, 1, 1), dtype=np.uint8)
+
+
+def _check_rhs(rhs):
+    if rhs.ndim != 3 or rhs.dtype != np.float64 or not rhs.flags.c_contiguous:
+        raise ValueError("rhs must be a C-contiguous 3D float64 array")
 
 
 def _coefficients(a, size, name):
@@ -139,7 +192,68 @@ def _coefficients(a, size, name):
     return np.ascontiguousarray(a)
 
 
-# --------------------------------------------------------------------------- shared factors
+def _checked_work(work, shape):
+    if work is None:
+        return allocate_work(shape)
+    if (work.ndim != 1 or work.dtype != np.float64 or not work.flags.c_contiguous
+            or work.size < work_size(shape)):
+        raise ValueError(f"work must be a flat float64 array of >= {work_size(shape)} elements")
+    return work
+
+
+def _checked_target(add_to, rhs):
+    """(target, accumulate): add_to, or rhs itself where there is none."""
+    if add_to is None:
+        return rhs, False
+    if (add_to.shape != rhs.shape or add_to.dtype != np.float64 or not add_to.flags.c_contiguous
+            or add_to is rhs):
+        raise ValueError("add_to must be a C-contiguous float64 array of rhs's shape, distinct from rhs")
+    return add_to, True
+
+
+def _checked_mask(fixed, rhs):
+    """(uint8 mask of rhs's shape, has_mask); a (1, 1, 1) placeholder where there is none."""
+    if fixed is None:
+        return _NO_MASK, False
+    if fixed.shape != rhs.shape or not fixed.flags.c_contiguous:
+        raise ValueError("fixed must be a C-contiguous array of rhs's shape")
+    if fixed.dtype == np.bool_:
+        fixed = fixed.view(np.uint8)
+    elif fixed.dtype != np.uint8:
+        raise ValueError("fixed must be bool or uint8")
+    return fixed, True
+
+
+def _lines_view(a, view):
+    """The 3D array of shape (s0, s1, s2) in the lanes form of the kernels: ``a`` itself (view 0:
+    the axis-0 lines of slab j are ``a[m, j, k]``), or reshaped to (s0 s1, 1, s2) (view 1: the
+    axis-1 lines of slab i are the rows ``i s1 + m``; the axis-2 line (i, j) is the row ``i s1 + j``)."""
+    if view == 0:
+        return a
+    s0, s1, s2 = a.shape
+    return a.reshape(s0 * s1, 1, s2)
+
+
+def _tile_size(s1, has_mask):
+    """Lines per tile along axis 2: three tiles (values, factors, correction) with fixed rows, one
+    without, within the 2 s1 s2 elements of an x-slab's work region."""
+    if has_mask:
+        return max(1, min(_TILE_FIXED, (2 * s1) // 3))
+    return min(_TILE, 2 * s1)
+
+
+def _prepare(lower, diag, upper, lo, hi, periodic, rows):
+    """(line, factors) of one sweep: line = (lo, last, hi, periodic, lower, diag, upper), last the
+    last row of the reduced system; factors = (cp, inv, q, d_hi) of :func:`_factor`, in ``rows``
+    (flat, >= 3 (size + 2) elements)."""
+    last = hi - 1 if periodic else hi
+    n1 = lower.size + 2
+    cp, inv, q = rows[:n1], rows[n1:2 * n1], rows[2 * n1:3 * n1]
+    d_hi = _factor(lower, diag, upper, lo, last, hi, periodic, cp, inv, q)
+    return (lo, last, hi, bool(periodic), lower, diag, upper), (cp, inv, q, d_hi)
+
+
+# --------------------------------------------------------------------------- line kernels
 
 @nb.njit(**_JIT)
 def _factor(lower, diag, upper, lo, last, hi, periodic, cp, inv, q):
@@ -166,508 +280,275 @@ def _factor(lower, diag, upper, lo, last, hi, periodic, cp, inv, q):
     return 1.0 / (diag[hi] + lower[hi] * q[last] + upper[hi] * q[lo])
 
 
-# --------------------------------------------------------------------------- shared coefficients
-
 @nb.njit(inline="always", **_JIT)
-def _shared_slab0(r, j, k0, k1, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi):
-    """Lines (m, j, k0..k1) along axis 0 with the shared factors of :func:`_factor`."""
+def _shared_lines(x, j, b0, b1, line, factors, t, accumulate):
+    """Lanes b0..b1 of the lines x[m, j, b], rows lo..hi of ``line``, with the shared
+    ``factors`` of :func:`_factor`.  ``accumulate``: t[m, j, b] += the solution, as each row's
+    value becomes final (t in x's layout)."""
+    lo, last, hi, periodic, lower, _, upper = line
+    cp, inv, q, d_hi = factors
     s = inv[lo]
-    for k in range(k0, k1 + 1):
-        r[lo, j, k] *= s
+    for b in range(b0, b1 + 1):
+        x[lo, j, b] *= s
     for m in range(lo + 1, last + 1):
         a, s = lower[m], inv[m]
-        for k in range(k0, k1 + 1):
-            r[m, j, k] = (r[m, j, k] - a * r[m - 1, j, k]) * s
+        for b in range(b0, b1 + 1):
+            x[m, j, b] = (x[m, j, b] - a * x[m - 1, j, b]) * s
+    final = accumulate and not periodic    # the back substitution gives the solution
+    if final:
+        for b in range(b0, b1 + 1):
+            t[last, j, b] += x[last, j, b]
     for m in range(last - 1, lo - 1, -1):
         c = cp[m]
-        for k in range(k0, k1 + 1):
-            r[m, j, k] -= c * r[m + 1, j, k]
-    if periodic:
-        lh, uh = lower[hi], upper[hi]
-        for k in range(k0, k1 + 1):
-            r[hi, j, k] = (r[hi, j, k] - lh * r[last, j, k] - uh * r[lo, j, k]) * d_hi
-        for m in range(lo, last + 1):
-            c = q[m]
-            for k in range(k0, k1 + 1):
-                r[m, j, k] += c * r[hi, j, k]
-
-
-@nb.njit(inline="always", **_JIT)
-def _shared_slab1(r, i, k0, k1, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi):
-    """Lines (i, m, k0..k1) along axis 1 with the shared factors."""
-    s = inv[lo]
-    for k in range(k0, k1 + 1):
-        r[i, lo, k] *= s
-    for m in range(lo + 1, last + 1):
-        a, s = lower[m], inv[m]
-        for k in range(k0, k1 + 1):
-            r[i, m, k] = (r[i, m, k] - a * r[i, m - 1, k]) * s
-    for m in range(last - 1, lo - 1, -1):
-        c = cp[m]
-        for k in range(k0, k1 + 1):
-            r[i, m, k] -= c * r[i, m + 1, k]
-    if periodic:
-        lh, uh = lower[hi], upper[hi]
-        for k in range(k0, k1 + 1):
-            r[i, hi, k] = (r[i, hi, k] - lh * r[i, last, k] - uh * r[i, lo, k]) * d_hi
-        for m in range(lo, last + 1):
-            c = q[m]
-            for k in range(k0, k1 + 1):
-                r[i, m, k] += c * r[i, hi, k]
-
-
-@nb.njit(inline="always", **_JIT)
-def _shared_tile(work, base, nb_, tile, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi):
-    """nb_ transposed lines in work[base + m * tile + b], shared factors."""
-    t0 = base + lo * tile
-    s = inv[lo]
-    for b in range(nb_):
-        work[t0 + b] *= s
-    for m in range(lo + 1, last + 1):
-        a, s = lower[m], inv[m]
-        t, tp = base + m * tile, base + (m - 1) * tile
-        for b in range(nb_):
-            work[t + b] = (work[t + b] - a * work[tp + b]) * s
-    for m in range(last - 1, lo - 1, -1):
-        c = cp[m]
-        t, tn = base + m * tile, base + (m + 1) * tile
-        for b in range(nb_):
-            work[t + b] -= c * work[tn + b]
-    if periodic:
-        lh, uh = lower[hi], upper[hi]
-        th, tl = base + hi * tile, base + last * tile
-        for b in range(nb_):
-            work[th + b] = (work[th + b] - lh * work[tl + b] - uh * work[t0 + b]) * d_hi
-        for m in range(lo, last + 1):
-            c = q[m]
-            t = base + m * tile
-            for b in range(nb_):
-                work[t + b] += c * work[th + b]
-
-
-@nb.njit(parallel=True, **_JIT)
-def _lines_axis0(r, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi, target, accumulate):
-    n1, n2 = r.shape[1] - 2, r.shape[2] - 2
-    for j in nb.prange(1, n1 + 1):
-        _shared_slab0(r, j, 1, n2, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi)
-        if accumulate:
-            for m in range(lo, hi + 1):
-                for k in range(1, n2 + 1):
-                    target[m, j, k] += r[m, j, k]
-
-
-@nb.njit(parallel=True, **_JIT)
-def _lines_axis1(r, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi, target, accumulate):
-    n0, n2 = r.shape[0] - 2, r.shape[2] - 2
-    for i in nb.prange(1, n0 + 1):
-        _shared_slab1(r, i, 1, n2, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi)
-        if accumulate:
-            for m in range(lo, hi + 1):
-                for k in range(1, n2 + 1):
-                    target[i, m, k] += r[i, m, k]
-
-
-@nb.njit(parallel=True, **_JIT)
-def _lines_axis2(r, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi, work, tile, target, accumulate):
-    """Lines along the contiguous axis, ``tile`` lines at a time, transposed into work so that
-    the inner loop runs across lines.  Tile of outer index i lives at work[i * region ...]."""
-    n0, n1 = r.shape[0] - 2, r.shape[1] - 2
-    region = 2 * r.shape[1] * r.shape[2]
-    for i in nb.prange(1, n0 + 1):
-        base = i * region
-        for j0 in range(1, n1 + 1, tile):
-            nb_ = min(tile, n1 + 1 - j0)
-            for b in range(nb_):
-                for m in range(lo, hi + 1):
-                    work[base + m * tile + b] = r[i, j0 + b, m]
-            _shared_tile(work, base, nb_, tile, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi)
-            if accumulate:
-                for b in range(nb_):
-                    for m in range(lo, hi + 1):
-                        target[i, j0 + b, m] += work[base + m * tile + b]
-            else:
-                for b in range(nb_):
-                    for m in range(lo, hi + 1):
-                        r[i, j0 + b, m] = work[base + m * tile + b]
-
-
-# --------------------------------------------------------------------------- rows fixed per line
-
-@nb.njit(inline="always", **_JIT)
-def _fixed_slab0(r, fixed, j, k0, k1, lo, last, hi, periodic, lower, diag, upper, work):
-    """Lines (m, j, k0..k1) along axis 0 with per-line factors: cp at work[idx], q at
-    work[r.size + idx], idx the flat index in r."""
-    s0, s1, s2 = r.shape
-    off = r.size
-    for k in range(k0, k1 + 1):
-        f = np.float64(fixed[lo, j, k])
-        g = 1.0 - f
-        a, d, u = lower[lo] * g, diag[lo] * g + f, upper[lo] * g
-        idx = (lo * s1 + j) * s2 + k
-        rden = 1.0 / d
-        work[idx] = u * rden
-        r[lo, j, k] *= rden
-        if periodic:
-            work[off + idx] = -(a + (u if lo == last else 0.0)) * rden
-    for m in range(lo + 1, last + 1):
-        at_last = 1.0 if m == last else 0.0
-        for k in range(k0, k1 + 1):
-            f = np.float64(fixed[m, j, k])
-            g = 1.0 - f
-            a, d, u = lower[m] * g, diag[m] * g + f, upper[m] * g
-            idx = (m * s1 + j) * s2 + k
-            pidx = idx - s1 * s2
-            rden = 1.0 / (d - a * work[pidx])
-            work[idx] = u * rden
-            r[m, j, k] = (r[m, j, k] - a * r[m - 1, j, k]) * rden
-            if periodic:
-                work[off + idx] = (-u * at_last - a * work[off + pidx]) * rden
-    for m in range(last - 1, lo - 1, -1):
-        for k in range(k0, k1 + 1):
-            idx = (m * s1 + j) * s2 + k
-            c = work[idx]
-            r[m, j, k] -= c * r[m + 1, j, k]
-            if periodic:
-                work[off + idx] -= c * work[off + idx + s1 * s2]
-    if periodic:
-        for k in range(k0, k1 + 1):
-            f = np.float64(fixed[hi, j, k])
-            g = 1.0 - f
-            a, d, u = lower[hi] * g, diag[hi] * g + f, upper[hi] * g
-            ql = work[off + (lo * s1 + j) * s2 + k]
-            qe = work[off + (last * s1 + j) * s2 + k]
-            r[hi, j, k] = (r[hi, j, k] - a * r[last, j, k] - u * r[lo, j, k]) / (d + a * qe + u * ql)
-        for m in range(lo, last + 1):
-            for k in range(k0, k1 + 1):
-                r[m, j, k] += work[off + (m * s1 + j) * s2 + k] * r[hi, j, k]
-
-
-@nb.njit(inline="always", **_JIT)
-def _fixed_slab1(r, fixed, i, k0, k1, lo, last, hi, periodic, lower, diag, upper, work, cbase, qbase):
-    """Lines (i, m, k0..k1) along axis 1 with per-line factors: cp at work[cbase + m s2 + k], q at
-    work[qbase + m s2 + k] (s2 = r.shape[2])."""
-    s2 = r.shape[2]
-    qoff = qbase - cbase
-    for k in range(k0, k1 + 1):
-        f = np.float64(fixed[i, lo, k])
-        g = 1.0 - f
-        a, d, u = lower[lo] * g, diag[lo] * g + f, upper[lo] * g
-        idx = cbase + lo * s2 + k
-        rden = 1.0 / d
-        work[idx] = u * rden
-        r[i, lo, k] *= rden
-        if periodic:
-            work[qoff + idx] = -(a + (u if lo == last else 0.0)) * rden
-    for m in range(lo + 1, last + 1):
-        at_last = 1.0 if m == last else 0.0
-        for k in range(k0, k1 + 1):
-            f = np.float64(fixed[i, m, k])
-            g = 1.0 - f
-            a, d, u = lower[m] * g, diag[m] * g + f, upper[m] * g
-            idx = cbase + m * s2 + k
-            pidx = idx - s2
-            rden = 1.0 / (d - a * work[pidx])
-            work[idx] = u * rden
-            r[i, m, k] = (r[i, m, k] - a * r[i, m - 1, k]) * rden
-            if periodic:
-                work[qoff + idx] = (-u * at_last - a * work[qoff + pidx]) * rden
-    for m in range(last - 1, lo - 1, -1):
-        for k in range(k0, k1 + 1):
-            idx = cbase + m * s2 + k
-            c = work[idx]
-            r[i, m, k] -= c * r[i, m + 1, k]
-            if periodic:
-                work[qoff + idx] -= c * work[qoff + idx + s2]
-    if periodic:
-        for k in range(k0, k1 + 1):
-            f = np.float64(fixed[i, hi, k])
-            g = 1.0 - f
-            a, d, u = lower[hi] * g, diag[hi] * g + f, upper[hi] * g
-            ql = work[qbase + lo * s2 + k]
-            qe = work[qbase + last * s2 + k]
-            r[i, hi, k] = (r[i, hi, k] - a * r[i, last, k] - u * r[i, lo, k]) / (d + a * qe + u * ql)
-        for m in range(lo, last + 1):
-            for k in range(k0, k1 + 1):
-                r[i, m, k] += work[qbase + m * s2 + k] * r[i, hi, k]
-
-
-@nb.njit(inline="always", **_JIT)
-def _fixed_span0(fixed, j, lo, hi, n2):
-    """(kmin, kmax): range of the lines (m, j, k) holding a fixed row (kmin > kmax: none)."""
-    kmin, kmax = n2 + 1, 0
-    for m in range(lo, hi + 1):
-        for k in range(1, n2 + 1):
-            if fixed[m, j, k]:
-                kmin = min(kmin, k)
-                kmax = max(kmax, k)
-    return kmin, kmax
-
-
-@nb.njit(inline="always", **_JIT)
-def _fixed_span1(fixed, i, lo, hi, n2):
-    """As :func:`_fixed_span0` for the lines (i, m, k)."""
-    kmin, kmax = n2 + 1, 0
-    for m in range(lo, hi + 1):
-        for k in range(1, n2 + 1):
-            if fixed[i, m, k]:
-                kmin = min(kmin, k)
-                kmax = max(kmax, k)
-    return kmin, kmax
-
-
-@nb.njit(parallel=True, **_JIT)
-def _fixed_axis0(r, fixed, lo, last, hi, periodic, lower, diag, upper, work, target, accumulate,
-                 cp, inv, q, d_hi):
-    """Per slab j, the lines k = kmin..kmax spanning its fixed rows take per-line factors; the other
-    lines of the slab take the shared factors (identical arithmetic for lines without fixed rows)."""
-    n1, n2 = r.shape[1] - 2, r.shape[2] - 2
-    for j in nb.prange(1, n1 + 1):
-        kmin, kmax = _fixed_span0(fixed, j, lo, hi, n2)
-        if kmin > kmax:
-            _shared_slab0(r, j, 1, n2, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi)
+        if final:
+            for b in range(b0, b1 + 1):
+                x[m, j, b] -= c * x[m + 1, j, b]
+                t[m, j, b] += x[m, j, b]
         else:
-            if kmin > 1:
-                _shared_slab0(r, j, 1, kmin - 1, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi)
-            _fixed_slab0(r, fixed, j, kmin, kmax, lo, last, hi, periodic, lower, diag, upper, work)
-            if kmax < n2:
-                _shared_slab0(r, j, kmax + 1, n2, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi)
+            for b in range(b0, b1 + 1):
+                x[m, j, b] -= c * x[m + 1, j, b]
+    if periodic:
+        lh, uh = lower[hi], upper[hi]
+        for b in range(b0, b1 + 1):
+            x[hi, j, b] = (x[hi, j, b] - lh * x[last, j, b] - uh * x[lo, j, b]) * d_hi
         if accumulate:
-            for m in range(lo, hi + 1):
-                for k in range(1, n2 + 1):
-                    target[m, j, k] += r[m, j, k]
-
-
-@nb.njit(parallel=True, **_JIT)
-def _fixed_axis1(r, fixed, lo, last, hi, periodic, lower, diag, upper, work, target, accumulate,
-                 cp, inv, q, d_hi):
-    """As :func:`_fixed_axis0`, slabs i."""
-    n0, n2 = r.shape[0] - 2, r.shape[2] - 2
-    for i in nb.prange(1, n0 + 1):
-        kmin, kmax = _fixed_span1(fixed, i, lo, hi, n2)
-        if kmin > kmax:
-            _shared_slab1(r, i, 1, n2, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi)
-        else:
-            if kmin > 1:
-                _shared_slab1(r, i, 1, kmin - 1, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi)
-            _fixed_slab1(r, fixed, i, kmin, kmax, lo, last, hi, periodic, lower, diag, upper, work,
-                         i * r.shape[1] * r.shape[2], r.size + i * r.shape[1] * r.shape[2])
-            if kmax < n2:
-                _shared_slab1(r, i, kmax + 1, n2, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi)
-        if accumulate:
-            for m in range(lo, hi + 1):
-                for k in range(1, n2 + 1):
-                    target[i, m, k] += r[i, m, k]
+            for b in range(b0, b1 + 1):
+                t[hi, j, b] += x[hi, j, b]
+        for m in range(lo, last + 1):
+            c = q[m]
+            if accumulate:
+                for b in range(b0, b1 + 1):
+                    x[m, j, b] += c * x[hi, j, b]
+                    t[m, j, b] += x[m, j, b]
+            else:
+                for b in range(b0, b1 + 1):
+                    x[m, j, b] += c * x[hi, j, b]
 
 
 @nb.njit(inline="always", **_JIT)
-def _fixed_tile(work, fixed, i, j0, tv, tc, tq, nb_, tile, lo, last, hi, periodic, lower, diag, upper):
-    """nb_ transposed lines with per-line factors: values at tv, mask then cp at tc, q at tq."""
-    t = lo * tile
-    for b in range(nb_):
-        f = work[tc + t + b]
-        g = 1.0 - f
-        a, d, u = lower[lo] * g, diag[lo] * g + f, upper[lo] * g
+def _row(lower, diag, upper, m, shifted, mods, row, j, b):
+    """(lower, diag, upper) of row m of lane b: the diagonal plus mods[0, 0, b] (``shifted``), or
+    an identity row where the mask value mods[row, j, b] is 1."""
+    if shifted:
+        return lower[m], diag[m] + mods[0, 0, b], upper[m]
+    f = np.float64(mods[row, j, b])
+    g = 1.0 - f
+    return lower[m] * g, diag[m] * g + f, upper[m] * g
+
+
+@nb.njit(inline="always", **_JIT)
+def _own_lines(x, j, shifted, mods, cp, q, b0, b1, line, t, accumulate):
+    """Lanes b0..b1 of the lines x[m, j, b], rows lo..hi of ``line``, each lane with its own
+    factors: cp[m, 0, b] and the periodic correction q[m, 0, b].  ``accumulate`` as in
+    :func:`_shared_lines`.
+
+    Rows of lane b: ``shifted``, the diagonal plus mods[0, 0, b]; else identity rows where the mask
+    mods[m, j, b] is 1 (0: the shared row).  The mask may be cp itself (j = 0): each value is read
+    before it is overwritten, and row hi is never written."""
+    lo, last, hi, periodic, lower, diag, upper = line
+    for b in range(b0, b1 + 1):
+        a, d, u = _row(lower, diag, upper, lo, shifted, mods, lo, j, b)
         rden = 1.0 / d
-        work[tc + t + b] = u * rden
-        work[tv + t + b] *= rden
+        cp[lo, 0, b] = u * rden
+        x[lo, j, b] *= rden
         if periodic:
-            work[tq + t + b] = -(a + (u if lo == last else 0.0)) * rden
+            q[lo, 0, b] = -(a + (u if lo == last else 0.0)) * rden
     for m in range(lo + 1, last + 1):
-        t = m * tile
         at_last = 1.0 if m == last else 0.0
-        for b in range(nb_):
-            f = work[tc + t + b]
-            g = 1.0 - f
-            a, d, u = lower[m] * g, diag[m] * g + f, upper[m] * g
-            rden = 1.0 / (d - a * work[tc + t - tile + b])
-            work[tc + t + b] = u * rden
-            work[tv + t + b] = (work[tv + t + b] - a * work[tv + t - tile + b]) * rden
+        for b in range(b0, b1 + 1):
+            a, d, u = _row(lower, diag, upper, m, shifted, mods, m, j, b)
+            rden = 1.0 / (d - a * cp[m - 1, 0, b])
+            cp[m, 0, b] = u * rden
+            x[m, j, b] = (x[m, j, b] - a * x[m - 1, j, b]) * rden
             if periodic:
-                work[tq + t + b] = (-u * at_last - a * work[tq + t - tile + b]) * rden
+                q[m, 0, b] = (-u * at_last - a * q[m - 1, 0, b]) * rden
+    final = accumulate and not periodic
+    if final:
+        for b in range(b0, b1 + 1):
+            t[last, j, b] += x[last, j, b]
     for m in range(last - 1, lo - 1, -1):
-        t = m * tile
-        for b in range(nb_):
-            c = work[tc + t + b]
-            work[tv + t + b] -= c * work[tv + t + tile + b]
+        for b in range(b0, b1 + 1):
+            c = cp[m, 0, b]
+            x[m, j, b] -= c * x[m + 1, j, b]
             if periodic:
-                work[tq + t + b] -= c * work[tq + t + tile + b]
+                q[m, 0, b] -= c * q[m + 1, 0, b]
+            if final:
+                t[m, j, b] += x[m, j, b]
     if periodic:
-        th, tl, t0 = hi * tile, last * tile, lo * tile
-        for b in range(nb_):
-            f = np.float64(fixed[i, j0 + b, hi])
-            g = 1.0 - f
-            a, d, u = lower[hi] * g, diag[hi] * g + f, upper[hi] * g
-            den = d + a * work[tq + tl + b] + u * work[tq + t0 + b]
-            work[tv + th + b] = (work[tv + th + b] - a * work[tv + tl + b]
-                                 - u * work[tv + t0 + b]) / den
-        for m in range(lo, last + 1):
-            t = m * tile
-            for b in range(nb_):
-                work[tv + t + b] += work[tq + t + b] * work[tv + th + b]
-
-
-@nb.njit(parallel=True, **_JIT)
-def _fixed_axis2(r, fixed, lo, last, hi, periodic, lower, diag, upper, work, tile, target, accumulate,
-                 cp, inv, q, d_hi):
-    """Three tiles per block (values, cp, q), in the work region of outer index i.  The cp tile is
-    first loaded with the fixed mask (1.0 / 0.0), which the forward sweep reads and overwrites.
-    A tile without fixed rows takes the shared factors instead."""
-    n0, n1 = r.shape[0] - 2, r.shape[1] - 2
-    region = 2 * r.shape[1] * r.shape[2]
-    span = r.shape[2] * tile
-    for i in nb.prange(1, n0 + 1):
-        tv = i * region
-        tc = tv + span
-        tq = tc + span
-        for j0 in range(1, n1 + 1, tile):
-            nb_ = min(tile, n1 + 1 - j0)
-            count = 0.0
-            for b in range(nb_):
-                for m in range(lo, hi + 1):
-                    work[tv + m * tile + b] = r[i, j0 + b, m]
-                    f = np.float64(fixed[i, j0 + b, m])
-                    work[tc + m * tile + b] = f
-                    count += f
-            if count == 0.0:
-                _shared_tile(work, tv, nb_, tile, lo, last, hi, periodic, lower, upper, cp, inv, q, d_hi)
-            else:
-                _fixed_tile(work, fixed, i, j0, tv, tc, tq, nb_, tile, lo, last, hi, periodic, lower, diag, upper)
+        for b in range(b0, b1 + 1):
+            a, d, u = _row(lower, diag, upper, hi, shifted, mods, hi, j, b)
+            den = d + a * q[last, 0, b] + u * q[lo, 0, b]
+            x[hi, j, b] = (x[hi, j, b] - a * x[last, j, b] - u * x[lo, j, b]) / den
             if accumulate:
-                for b in range(nb_):
-                    for m in range(lo, hi + 1):
-                        target[i, j0 + b, m] += work[tv + m * tile + b]
-            else:
-                for b in range(nb_):
-                    for m in range(lo, hi + 1):
-                        r[i, j0 + b, m] = work[tv + m * tile + b]
+                t[hi, j, b] += x[hi, j, b]
+        for m in range(lo, last + 1):
+            for b in range(b0, b1 + 1):
+                x[m, j, b] += q[m, 0, b] * x[hi, j, b]
+                if accumulate:
+                    t[m, j, b] += x[m, j, b]
 
 
-@nb.njit(parallel=True, **_JIT)
-def _single_unknown(r, axis, m, coefficient, fixed, has_fixed):
-    """Periodic lines of one unknown (e.g. the z line of a 2D grid): (l + d + u) x = rhs."""
-    s = 1.0 / coefficient
-    if axis == 0:
-        for j in nb.prange(1, r.shape[1] - 1):
-            for k in range(1, r.shape[2] - 1):
-                if not (has_fixed and fixed[m, j, k]):
-                    r[m, j, k] *= s
-    elif axis == 1:
-        for i in nb.prange(1, r.shape[0] - 1):
-            for k in range(1, r.shape[2] - 1):
-                if not (has_fixed and fixed[i, m, k]):
-                    r[i, m, k] *= s
+# --------------------------------------------------------------------------- layouts
+
+@nb.njit(inline="always", **_JIT)
+def _slab_lines(x, j, mask, has_mask, line, factors, work, region, t, accumulate):
+    """The lines of one slab: row m, lane k at x[m, j, k], lanes k = 1..x.shape[2] - 2.  The lanes
+    kmin..kmax spanning the slab's fixed rows (mask in x's layout) take per-lane factors in
+    work[region .. region + 2 x.shape[0] x.shape[2]) (cp, then q); the other lanes the shared
+    factors.  ``accumulate``: the solution is added to t (x's layout)."""
+    lo, hi = line[0], line[2]
+    rows, lanes = x.shape[0], x.shape[2] - 2
+    kmin, kmax = lanes + 1, 0
+    if has_mask:
+        for m in range(lo, hi + 1):
+            for k in range(1, lanes + 1):
+                if mask[m, j, k]:
+                    kmin = min(kmin, k)
+                    kmax = max(kmax, k)
+    if kmin > kmax:
+        _shared_lines(x, j, 1, lanes, line, factors, t, accumulate)
     else:
-        for i in nb.prange(1, r.shape[0] - 1):
-            for j in range(1, r.shape[1] - 1):
-                if not (has_fixed and fixed[i, j, m]):
-                    r[i, j, m] *= s
+        if kmin > 1:
+            _shared_lines(x, j, 1, kmin - 1, line, factors, t, accumulate)
+        n = rows * (lanes + 2)
+        cp = work[region:region + n].reshape((rows, 1, lanes + 2))
+        q = work[region + n:region + 2 * n].reshape((rows, 1, lanes + 2))
+        _own_lines(x, j, False, mask, cp, q, kmin, kmax, line, t, accumulate)
+        if kmax < lanes:
+            _shared_lines(x, j, kmax + 1, lanes, line, factors, t, accumulate)
 
 
-# --------------------------------------------------------------------------- fused y and z sweeps
+@nb.njit(inline="always", **_JIT)
+def _gather(src, line0, count, lo, hi, tile):
+    """Transpose rows lo..hi of the lines src[line0 + b, 0, .], b < count, into tile[., 0, b]."""
+    for b in range(count):
+        for m in range(lo, hi + 1):
+            tile[m, 0, b] = src[line0 + b, 0, m]
 
-def solve_along_axes12(y, z, rhs: np.ndarray, fixed: np.ndarray | None = None,
-                       work: np.ndarray | None = None, add_to: np.ndarray | None = None) -> None:
-    """Two sweeps in one pass over memory: :func:`solve_along_axis` along axis 1, then along axis 2.
 
-    ``y`` and ``z`` are ``(lower, diag, upper, lo, hi, periodic)`` of each sweep (as in
-    :func:`solve_along_axis`); ``fixed``, ``work`` and ``add_to`` as there (``add_to`` applies to the
-    axis-2 result).  Each x-slab ``rhs[i]`` is solved along y and then along z while it is in cache.
-    The result equals the two separate calls (same arithmetic).  A periodic axis needs ``lo < hi``.
-    """
-    if rhs.ndim != 3 or rhs.dtype != np.float64 or not rhs.flags.c_contiguous:
-        raise ValueError("rhs must be a C-contiguous 3D float64 array")
-    prepared = []
-    for axis, (lower, diag, upper, lo, hi, periodic) in ((1, y), (2, z)):
-        size = rhs.shape[axis]
-        if not (1 <= lo <= hi <= size - 2) or (periodic and lo == hi):
-            raise ValueError(f"axis {axis}: need 1 <= lo <= hi <= {size - 2} (lo < hi if periodic), "
-                             f"got lo={lo}, hi={hi}")
-        lower = _coefficients(lower, size, "lower")
-        diag = _coefficients(diag, size, "diag")
-        upper = _coefficients(upper, size, "upper")
-        last = hi - 1 if periodic else hi
-        factors = np.empty((3, size + 2))
-        d_hi = _factor(lower, diag, upper, lo, last, hi, periodic, factors[0], factors[1], factors[2])
-        prepared.append((lo, last, hi, bool(periodic), lower, diag, upper, factors[0], factors[1],
-                         factors[2], d_hi))
-    if work is None:
-        work = allocate_work(rhs.shape)
-    elif (work.ndim != 1 or work.dtype != np.float64 or not work.flags.c_contiguous
-          or work.size < work_size(rhs.shape)):
-        raise ValueError(f"work must be a flat float64 array of >= {work_size(rhs.shape)} elements")
-    has_fixed = fixed is not None
-    if has_fixed:
-        if fixed.shape != rhs.shape or not fixed.flags.c_contiguous:
-            raise ValueError("fixed must be a C-contiguous array of rhs's shape")
-        if fixed.dtype == np.bool_:
-            fixed = fixed.view(np.uint8)
-        elif fixed.dtype != np.uint8:
-            raise ValueError("fixed must be bool or uint8")
-    else:
-        fixed = _NO_MASK
-    accumulate = add_to is not None
+@nb.njit(inline="always", **_JIT)
+def _scatter(tile, count, lo, hi, dst, line0, accumulate):
+    """The inverse of :func:`_gather`, or ``dst +=`` the tile (``accumulate``)."""
     if accumulate:
-        if (add_to.shape != rhs.shape or add_to.dtype != np.float64 or not add_to.flags.c_contiguous
-                or add_to is rhs):
-            raise ValueError("add_to must be a C-contiguous float64 array of rhs's shape, distinct from rhs")
+        for b in range(count):
+            for m in range(lo, hi + 1):
+                dst[line0 + b, 0, m] += tile[m, 0, b]
     else:
-        add_to = rhs
-    if has_fixed:
-        tile = max(1, min(_TILE_FIXED, (2 * rhs.shape[1]) // 3))
-    else:
-        tile = min(_TILE, 2 * rhs.shape[1])
-    _lines_axes12(rhs, fixed, has_fixed, *prepared[0], *prepared[1], work, tile, add_to, accumulate)
+        for b in range(count):
+            for m in range(lo, hi + 1):
+                dst[line0 + b, 0, m] = tile[m, 0, b]
+
+
+@nb.njit(inline="always", **_JIT)
+def _slab_tiles(y, i, s1, mask, has_mask, line, factors, work, region, tile, target, accumulate):
+    """The lines (i, j, .) along axis 2, j = 1..s1-2, at the rows i s1 + j of y (view 1 of
+    :func:`_lines_view`), ``tile`` lines at a time, transposed into work[region ..): values, then
+    with fixed rows the mask / factors and the correction tiles (``s2 tile`` elements each).  The
+    result is written back to y, or added to target (``accumulate``).  A tile without fixed rows
+    takes the shared factors."""
+    lo, hi = line[0], line[2]
+    s2 = y.shape[2]
+    span = s2 * tile
+    values = work[region:region + span].reshape((s2, 1, tile))
+    factors_tile, correction = values, values
+    if has_mask:
+        factors_tile = work[region + span:region + 2 * span].reshape((s2, 1, tile))
+        correction = work[region + 2 * span:region + 3 * span].reshape((s2, 1, tile))
+    for j0 in range(1, s1 - 1, tile):
+        count = min(tile, s1 - 1 - j0)
+        line0 = i * s1 + j0
+        _gather(y, line0, count, lo, hi, values)
+        fixed_rows = 0.0
+        if has_mask:
+            for b in range(count):
+                for m in range(lo, hi + 1):
+                    f = np.float64(mask[line0 + b, 0, m])
+                    factors_tile[m, 0, b] = f
+                    fixed_rows += f
+        if fixed_rows == 0.0:
+            _shared_lines(values, 0, 0, count - 1, line, factors, values, False)
+        else:
+            _own_lines(values, 0, False, factors_tile, factors_tile, correction, 0, count - 1, line, values,
+                       False)
+        _scatter(values, count, lo, hi, target if accumulate else y, line0, accumulate)
+
+
+# --------------------------------------------------------------------------- sweeps
+
+@nb.njit(parallel=True, **_JIT)
+def _sweep_slabs(y, mask, has_mask, axis, rows, line, factors, work, target, accumulate):
+    """Lines along axis 0 or 1 of a halo-layout array (y, mask, target: view ``axis`` of
+    :func:`_lines_view`; rows: its shape along ``axis``).  Axis 0: slab j is y[., j, .]; axis 1:
+    slab i is the view y[i rows .. (i + 1) rows] with j = 0.  Slab p's per-lane factors in
+    work[2 p rows y.shape[2] ..).  ``accumulate``: the solution is added to target."""
+    slabs = y.shape[1] - 2 if axis == 0 else y.shape[0] // rows - 2
+    for p in nb.prange(1, slabs + 1):
+        region = 2 * p * rows * y.shape[2]
+        if axis == 0:
+            _slab_lines(y, p, mask, has_mask, line, factors, work, region, target, accumulate)
+        else:
+            a, b = p * rows, (p + 1) * rows
+            _slab_lines(y[a:b], 0, mask[a:b] if has_mask else mask, has_mask, line, factors, work, region,
+                        target[a:b], accumulate)
 
 
 @nb.njit(parallel=True, **_JIT)
-def _lines_axes12(r, fixed, has_fixed, lo1, last1, hi1, per1, lower1, diag1, upper1, cp1, inv1, q1, dhi1,
-                  lo2, last2, hi2, per2, lower2, diag2, upper2, cp2, inv2, q2, dhi2, work, tile, target,
+def _sweep_tiles(y, s0, s1, mask, has_mask, line, factors, work, tile, target, accumulate):
+    """Lines along axis 2 (y: view 1 of :func:`_lines_view`); x-slab i's tiles in work[2 i s1 s2 ..)."""
+    s2 = y.shape[2]
+    for i in nb.prange(1, s0 - 1):
+        _slab_tiles(y, i, s1, mask, has_mask, line, factors, work, 2 * i * s1 * s2, tile, target, accumulate)
+
+
+@nb.njit(parallel=True, **_JIT)
+def _sweep_axes12(y, s0, s1, mask, has_mask, line1, factors1, line2, factors2, work, tile, target,
                   accumulate):
-    """Per x-slab i: the y lines (shared factors, per-line factors on the k-span with fixed rows),
-    then the z lines in tiles; slab i's scratch is work[2 i s1 s2 .. 2 (i+1) s1 s2) for both."""
-    n0, n1, n2 = r.shape[0] - 2, r.shape[1] - 2, r.shape[2] - 2
-    s1, s2 = r.shape[1], r.shape[2]
-    region = 2 * s1 * s2
-    span = s2 * tile
-    for i in nb.prange(1, n0 + 1):
-        base = i * region
-        kmin, kmax = n2 + 1, 0
-        if has_fixed:
-            kmin, kmax = _fixed_span1(fixed, i, lo1, hi1, n2)
-        if kmin > kmax:
-            _shared_slab1(r, i, 1, n2, lo1, last1, hi1, per1, lower1, upper1, cp1, inv1, q1, dhi1)
-        else:
-            if kmin > 1:
-                _shared_slab1(r, i, 1, kmin - 1, lo1, last1, hi1, per1, lower1, upper1, cp1, inv1, q1, dhi1)
-            _fixed_slab1(r, fixed, i, kmin, kmax, lo1, last1, hi1, per1, lower1, diag1, upper1, work,
-                         base, base + s1 * s2)
-            if kmax < n2:
-                _shared_slab1(r, i, kmax + 1, n2, lo1, last1, hi1, per1, lower1, upper1, cp1, inv1, q1, dhi1)
-        tv = base
-        tc = tv + span
-        tq = tc + span
-        for j0 in range(1, n1 + 1, tile):
-            nb_ = min(tile, n1 + 1 - j0)
-            count = 0.0
-            for b in range(nb_):
-                for m in range(lo2, hi2 + 1):
-                    work[tv + m * tile + b] = r[i, j0 + b, m]
-            if has_fixed:
-                for b in range(nb_):
-                    for m in range(lo2, hi2 + 1):
-                        f = np.float64(fixed[i, j0 + b, m])
-                        work[tc + m * tile + b] = f
-                        count += f
-            if count == 0.0:
-                _shared_tile(work, tv, nb_, tile, lo2, last2, hi2, per2, lower2, upper2, cp2, inv2, q2, dhi2)
-            else:
-                _fixed_tile(work, fixed, i, j0, tv, tc, tq, nb_, tile, lo2, last2, hi2, per2, lower2, diag2,
-                            upper2)
-            if accumulate:
-                for b in range(nb_):
-                    for m in range(lo2, hi2 + 1):
-                        target[i, j0 + b, m] += work[tv + m * tile + b]
-            else:
-                for b in range(nb_):
-                    for m in range(lo2, hi2 + 1):
-                        r[i, j0 + b, m] = work[tv + m * tile + b]
+    """Per x-slab i: its lines along axis 1, then along axis 2 (y: view 1 of :func:`_lines_view`),
+    in one work region work[2 i s1 s2 ..) (the axis-1 factors, then the axis-2 tiles)."""
+    s2 = y.shape[2]
+    for i in nb.prange(1, s0 - 1):
+        region = 2 * i * s1 * s2
+        a, b = i * s1, (i + 1) * s1
+        _slab_lines(y[a:b], 0, mask[a:b] if has_mask else mask, has_mask, line1, factors1, work, region,
+                    y[a:b], False)
+        _slab_tiles(y, i, s1, mask, has_mask, line2, factors2, work, region, tile, target, accumulate)
+
+
+@nb.njit(parallel=True, **_JIT)
+def _single_unknown(r, offset, na, sa, nb_, sb, coefficient, mask, has_mask):
+    """Periodic lines of one unknown (e.g. the z line of a 2D grid): coefficient x = rhs, with
+    coefficient = lower + diag + upper, at the flat r[offset + a sa + b sb], a = 1..na, b = 1..nb_;
+    fixed rows keep their right-hand side."""
+    s = 1.0 / coefficient
+    for a in nb.prange(1, na + 1):
+        for b in range(1, nb_ + 1):
+            idx = offset + a * sa + b * sb
+            if not (has_mask and mask[idx]):
+                r[idx] *= s
+
+
+@nb.njit(parallel=True, **_JIT)
+def _shifted_lines(y, nbl, lam_a, lam_b, line, tiles, tile):
+    """:func:`solve_shifted_lines` on y = c reshaped to (na nb, 1, n); chunk t of tiles takes
+    p = t, t + chunks, ..."""
+    chunks = tiles.shape[0]
+    na, n = y.shape[0] // nbl, y.shape[2]
+    span = tile * n
+    periodic, lower, diag, upper = line[3], line[4], line[5], line[6]
+    for chunk in nb.prange(chunks):
+        values = tiles[chunk, 0:span].reshape((n, 1, tile))
+        cp = tiles[chunk, span:2 * span].reshape((n, 1, tile))
+        q = tiles[chunk, 2 * span:3 * span].reshape((n, 1, tile))
+        shift = tiles[chunk, 3 * span:3 * span + tile].reshape((1, 1, tile))
+        for p in range(chunk, na, chunks):
+            for q0 in range(0, nbl, tile):
+                count = min(tile, nbl - q0)
+                for b in range(count):
+                    shift[0, 0, b] = lam_a[p] + lam_b[q0 + b]
+                _gather(y, p * nbl + q0, count, 0, n - 1, values)
+                if periodic and n == 1:
+                    for b in range(count):
+                        values[0, 0, b] /= lower[0] + diag[0] + upper[0] + shift[0, 0, b]
+                else:
+                    _own_lines(values, 0, True, shift, cp, q, 0, count - 1, line, values, False)
+                _scatter(values, count, 0, n - 1, y, p * nbl + q0, False)
