@@ -10,8 +10,8 @@ The solver comes from the seam :func:`ibm_solver.assembly.build_solver`.  The lo
 * a time-series row every ``[output] every`` steps, field snapshots at the requested times, and
   checkpoints every N steps / every N wall seconds / at the end;
 * guards after every step: a NaN or infinite value in the state, or the CFL number running away
-  (above both 2 x the target and 1.7, the RK3 convective stability limit; with a fixed dt, above 1.7 on
-  5 steps in a row), a dt collapsing below ``[time] dt_floor`` x the mean dt, max|div u - q| above
+  (above both 2 x the target and 1.7, the RK3 convective stability limit; with a fixed dt, above 3 sqrt(3),
+  or above 1.7 and growing on 5 steps in a row), a dt collapsing below ``[time] dt_floor`` x the mean dt, max|div u - q| above
   ``[time] max_divergence`` or the kinetic energy above its bound (``[time] max_energy_factor``) stops the run with DivergenceError before any
   output of the bad state is written; the last good checkpoint stays as it was.
 
@@ -57,7 +57,10 @@ CFL_FIXED_DT_LIMIT = 1.7
 CFL_RUNAWAY_FACTOR = 2.0
 DT_GROWTH_LIMIT = 1.5  # an adaptive dt grows by at most this factor per step
 DT_FLOOR_AFTER_STEPS = 10   # the dt-floor guard applies once this segment has taken this many steps
-FIXED_DT_RUNAWAY_STEPS = 5  # a fixed dt: the CFL above CFL_FIXED_DT_LIMIT this many steps in a row is a runaway
+FIXED_DT_RUNAWAY_STEPS = 5  # a fixed dt: a CFL above CFL_FIXED_DT_LIMIT growing this many steps in a row is a runaway
+# a fixed dt: the CFL (a sum over the three axes) above 3 x sqrt(3), where every axis's share would pass the
+# RK3 convective limit sqrt(3), stops the run at once
+CFL_FIXED_DT_CEILING = 3.0 * math.sqrt(3.0)
 
 
 def boundary_convective_rate(grid, boundary_section) -> float:
@@ -162,7 +165,8 @@ class Simulation:
         self.kinetic_energy_bound = self.time_cfg["max_energy_factor"] * max(
             0.5 * speed ** 2 * volume, float(self.stepper.kinetic_energy(self.state)))
         self.first_step_seconds = None   # wall time of this segment's first step (numba compilation included)
-        self._steps_above_limit = 0      # consecutive steps with a fixed dt above the CFL limit
+        self._steps_above_limit = 0      # consecutive steps with a fixed dt above the CFL limit and growing
+        self._previous_cfl = math.inf
         self.fields = FieldWriter(self.out_dir, self.decomposition, case.name,
                                   count=self.run_counters["fields_count"])
         self.observers = case_observers(solver, self.out_dir) + list(observers)
@@ -296,9 +300,12 @@ class Simulation:
 
     # ------------------------------------------------------------------------------------ guards
     def _fixed_dt_runaway(self, cfl: float) -> bool:
-        """With a fixed dt, a CFL above the stability limit on FIXED_DT_RUNAWAY_STEPS steps in a row (a
-        single step above it, as the first step of an impulsive start, is not a runaway)."""
-        self._steps_above_limit = self._steps_above_limit + 1 if cfl > CFL_FIXED_DT_LIMIT else 0
+        """With a fixed dt, a CFL above the stability limit that has grown on FIXED_DT_RUNAWAY_STEPS steps in
+        a row: the growth of an instability.  A CFL above the limit that does not grow (an impulsive start,
+        whose potential flow reaches twice the stream speed in the first step) is not a runaway."""
+        growing = cfl > CFL_FIXED_DT_LIMIT and cfl > self._previous_cfl
+        self._steps_above_limit = self._steps_above_limit + 1 if growing else 0
+        self._previous_cfl = cfl
         return self._steps_above_limit >= FIXED_DT_RUNAWAY_STEPS
 
     def _guard(self, dt: float, cfl: float, kinetic_energy: float, max_div: float | None = None) -> None:
@@ -315,8 +322,11 @@ class Simulation:
         elif self.time_cfg["adaptive"] and cfl > max(CFL_RUNAWAY_FACTOR * self.cfl_target, CFL_FIXED_DT_LIMIT):
             reason = (f"CFL = {cfl:.3g} ran away above {CFL_RUNAWAY_FACTOR:g} x the target {self.cfl_target:g} "
                       f"and the stability limit {CFL_FIXED_DT_LIMIT:g}")
+        elif not self.time_cfg["adaptive"] and cfl > CFL_FIXED_DT_CEILING:
+            reason = (f"CFL = {cfl:.3g} with the fixed dt = {dt:g} exceeds {CFL_FIXED_DT_CEILING:g}, beyond which "
+                      f"the explicit convection cannot be stable")
         elif not self.time_cfg["adaptive"] and self._fixed_dt_runaway(cfl):
-            reason = (f"CFL = {cfl:.3g} with the fixed dt = {dt:g} has exceeded {CFL_FIXED_DT_LIMIT:g} for "
+            reason = (f"CFL = {cfl:.3g} with the fixed dt = {dt:g} has grown above {CFL_FIXED_DT_LIMIT:g} on "
                       f"{FIXED_DT_RUNAWAY_STEPS} steps in a row")
         elif (self.time_cfg["adaptive"] and self.steps_this_run >= DT_FLOOR_AFTER_STEPS
               and dt < self.time_cfg["dt_floor"] * mean_dt):
