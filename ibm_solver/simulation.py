@@ -11,7 +11,7 @@ The solver comes from the seam :func:`ibm_solver.assembly.build_solver`.  The lo
   checkpoints every N steps / every N wall seconds / at the end;
 * guards after every step: a NaN or infinite value in the state, or the CFL number running away
   (above both 2 x the target and 1.7, the RK3 convective stability limit; with a fixed dt, above 3 sqrt(3),
-  or above 1.7 and growing on 5 steps in a row), a dt collapsing below ``[time] dt_floor`` x the mean dt, max|div u - q| above
+  and a warning above 1.7), a dt collapsing below ``[time] dt_floor`` x the mean dt, max|div u - q| above
   ``[time] max_divergence`` or the kinetic energy above its bound (``[time] max_energy_factor``) stops the run with DivergenceError before any
   output of the bad state is written; the last good checkpoint stays as it was.
 
@@ -57,7 +57,6 @@ CFL_FIXED_DT_LIMIT = 1.7
 CFL_RUNAWAY_FACTOR = 2.0
 DT_GROWTH_LIMIT = 1.5  # an adaptive dt grows by at most this factor per step
 DT_FLOOR_AFTER_STEPS = 10   # the dt-floor guard applies once this segment has taken this many steps
-FIXED_DT_RUNAWAY_STEPS = 5  # a fixed dt: a CFL above CFL_FIXED_DT_LIMIT growing this many steps in a row is a runaway
 # a fixed dt: the CFL (a sum over the three axes) above 3 x sqrt(3), where every axis's share would pass the
 # RK3 convective limit sqrt(3), stops the run at once
 CFL_FIXED_DT_CEILING = 3.0 * math.sqrt(3.0)
@@ -165,8 +164,7 @@ class Simulation:
         self.kinetic_energy_bound = self.time_cfg["max_energy_factor"] * max(
             0.5 * speed ** 2 * volume, float(self.stepper.kinetic_energy(self.state)))
         self.first_step_seconds = None   # wall time of this segment's first step (numba compilation included)
-        self._steps_above_limit = 0      # consecutive steps with a fixed dt above the CFL limit and growing
-        self._previous_cfl = math.inf
+        self._warned_fixed_dt = False
         self.fields = FieldWriter(self.out_dir, self.decomposition, case.name,
                                   count=self.run_counters["fields_count"])
         self.observers = case_observers(solver, self.out_dir) + list(observers)
@@ -299,14 +297,14 @@ class Simulation:
                          self.case.fingerprint, self.case.name, run)
 
     # ------------------------------------------------------------------------------------ guards
-    def _fixed_dt_runaway(self, cfl: float) -> bool:
-        """With a fixed dt, a CFL above the stability limit that has grown on FIXED_DT_RUNAWAY_STEPS steps in
-        a row: the growth of an instability.  A CFL above the limit that does not grow (an impulsive start,
-        whose potential flow reaches twice the stream speed in the first step) is not a runaway."""
-        growing = cfl > CFL_FIXED_DT_LIMIT and cfl > self._previous_cfl
-        self._steps_above_limit = self._steps_above_limit + 1 if growing else 0
-        self._previous_cfl = cfl
-        return self._steps_above_limit >= FIXED_DT_RUNAWAY_STEPS
+    def _warn_fixed_dt(self, cfl: float, dt: float) -> None:
+        """Once per run: a fixed dt whose CFL passed the RK3 limit (the run goes on; the ceiling, the kinetic
+        energy and NaN guards stop an instability)."""
+        if not self._warned_fixed_dt and cfl > CFL_FIXED_DT_LIMIT:
+            self._warned_fixed_dt = True
+            logger.warning("CFL = %.3g with the fixed dt = %g passed %g at step %d (t = %.6g); a smaller dt or "
+                           "[time] cfl keeps the convection within the RK3 limit", cfl, dt, CFL_FIXED_DT_LIMIT,
+                           self.state.step, self.state.t)
 
     def _guard(self, dt: float, cfl: float, kinetic_energy: float, max_div: float | None = None) -> None:
         """DivergenceError (summary status "diverged", no output of this state) when the state just
@@ -325,9 +323,6 @@ class Simulation:
         elif not self.time_cfg["adaptive"] and cfl > CFL_FIXED_DT_CEILING:
             reason = (f"CFL = {cfl:.3g} with the fixed dt = {dt:g} exceeds {CFL_FIXED_DT_CEILING:g}, beyond which "
                       f"the explicit convection cannot be stable")
-        elif not self.time_cfg["adaptive"] and self._fixed_dt_runaway(cfl):
-            reason = (f"CFL = {cfl:.3g} with the fixed dt = {dt:g} has grown above {CFL_FIXED_DT_LIMIT:g} on "
-                      f"{FIXED_DT_RUNAWAY_STEPS} steps in a row")
         elif (self.time_cfg["adaptive"] and self.steps_this_run >= DT_FLOOR_AFTER_STEPS
               and dt < self.time_cfg["dt_floor"] * mean_dt):
             reason = (f"dt = {dt:.3g} collapsed below time.dt_floor = {self.time_cfg['dt_floor']:g} x the mean "
@@ -338,6 +333,8 @@ class Simulation:
             reason = (f"kinetic energy {kinetic_energy:.4g} exceeds {self.kinetic_energy_bound:.4g} "
                       f"(time.max_energy_factor = {self.time_cfg['max_energy_factor']:g} x (1/2) V^2 x volume)")
         if reason is None:
+            if not self.time_cfg["adaptive"]:
+                self._warn_fixed_dt(cfl, dt)
             return
         kept = [p for p in (self.checkpoint_path, previous_path(self.checkpoint_path)) if p.exists()]
         kept = ", ".join(str(p) for p in kept) or None
