@@ -44,7 +44,7 @@ class Progress:
         self.mode = mode
         self._bar = None
         self._wall0 = time.perf_counter()
-        self._fraction0 = 0.0          # the ETA extrapolates the pace since (self._wall0, self._fraction0)
+        self.excluded_seconds = 0.0    # wall time the ETA leaves out (numba compilation)
         self._last_fraction = 0.0
         if mode == "bar":
             from tqdm import tqdm
@@ -61,16 +61,10 @@ class Progress:
         return min(1.0, max(parts)) if parts else 0.0
 
     def eta_seconds(self, step: int, t: float) -> float:
+        """The remaining wall time at the pace so far, the excluded seconds (numba compilation) left out."""
         f = self.fraction(step, t)
-        elapsed = time.perf_counter() - self._wall0
-        done = f - self._fraction0
-        return elapsed * (1.0 - f) / done if done > 0 else math.inf
-
-    def restart_pace(self, step: int, t: float) -> None:
-        """Measure the pace from here on: called after the first step, whose wall time holds the numba
-        compilation, so that the ETA extrapolates the steps' own cost."""
-        self._wall0 = time.perf_counter()
-        self._fraction0 = self.fraction(step, t)
+        elapsed = time.perf_counter() - self._wall0 - self.excluded_seconds
+        return max(elapsed, 0.0) * (1.0 - f) / f if f > 0 else math.inf
 
     def describe(self, step, t, dt, cfl, max_div, wall_per_step) -> str:
         tt = f" t/T={t / self.period:.3f}" if self.period else ""
@@ -79,7 +73,8 @@ class Progress:
                 f"{wall_per_step * 1e3:.1f} ms/step ETA {_format_eta(self.eta_seconds(step, t))}")
 
     def update(self, step: int, t: float, dt: float, cfl: float, max_div: float | None,
-               wall_per_step: float) -> None:
+               wall_per_step: float, excluded_seconds: float = 0.0) -> None:
+        self.excluded_seconds = excluded_seconds
         if self.mode == "none":
             return
         if self.mode == "bar":

@@ -38,6 +38,7 @@ import time
 import numpy as np
 
 from .assembly import build_solver
+from .compile_timer import CompileTimer
 from .errors import CaseError, DivergenceError, RunInterrupted
 from .io.atomic import write_json_atomic, write_text_atomic
 from .io.checkpoint import checkpoint_time, previous_path, read_checkpoint, restart_path, write_checkpoint
@@ -163,7 +164,8 @@ class Simulation:
         speed = max(1.0, solver.start_speed)
         self.kinetic_energy_bound = self.time_cfg["max_energy_factor"] * max(
             0.5 * speed ** 2 * volume, float(self.stepper.kinetic_energy(self.state)))
-        self.first_step_seconds = None   # wall time of this segment's first step (numba compilation included)
+        self.compile_timer = CompileTimer()   # numba compilation inside the run loop, left out of its timings
+        self._stage_steps = 0                 # steps since the stage timers were last reset (after a compilation)
         self._warned_fixed_dt = False
         self.fields = FieldWriter(self.out_dir, self.decomposition, case.name,
                                   count=self.run_counters["fields_count"])
@@ -363,6 +365,8 @@ class Simulation:
         self.stepper.reset_timers()
         last_checkpoint_wall = time.perf_counter()
         self._loop_start = time.perf_counter()
+        compiled_before = 0.0
+        self.compile_timer.__enter__()
         stop = StopRequest()
         try:
             stop.install()
@@ -396,17 +400,21 @@ class Simulation:
                 if checkpoint_due:
                     self.write_checkpoint()
                     last_checkpoint_wall = time.perf_counter()
-                if self.first_step_seconds is None:   # numba compiles during the first step: time it apart
-                    self.first_step_seconds = time.perf_counter() - wall0
+                compiled = self.compile_timer.seconds
+                if compiled > compiled_before:    # a step that compiled kernels: its stage times are not kept
                     self.stepper.reset_timers()
-                    progress.restart_pace(self.state.step, self.state.t)
+                    self._stage_steps = 0
+                else:
+                    self._stage_steps += 1
                 progress.update(self.state.step, self.state.t, dt, cfl, self.last_max_divergence,
-                                time.perf_counter() - wall0)
+                                time.perf_counter() - wall0 - (compiled - compiled_before), excluded_seconds=compiled)
+                compiled_before = compiled
                 signum = self._agreed_signal(stop.signum)
                 if signum:
                     progress.close()
                     self._stop_on_signal(signum)
         finally:
+            self.compile_timer.__exit__(None, None, None)
             stop.restore()
             progress.close()
             self.wall_seconds = self.loop_wall_seconds()
@@ -420,7 +428,7 @@ class Simulation:
         self._finish_observers("completed")
         summary = self.write_summary("completed")
         ns = summary["ns_per_cell_step"]
-        logger.info("done: %d steps in %.1f s (%s ns/cell/step after the first step), t = %.6g, KE = %.6g, "
+        logger.info("done: %d steps in %.1f s (%s ns/cell/step without the compilation), t = %.6g, KE = %.6g, "
                     "max|div| = %.2e", self.steps_this_run, self.wall_seconds, "-" if ns is None else f"{ns:.1f}",
                     self.state.t, summary["kinetic_energy"], summary["max_divergence"])
         return summary
@@ -480,11 +488,12 @@ class Simulation:
 
     def summary(self, status: str, reason: str | None = None) -> dict:
         """The run's summary.  ``ns_per_cell_step`` and the stage times leave out this segment's first
-        step, whose wall time (``first_step_s``) holds the numba compilation."""
+        numba compilation inside the loop (``compile_s``); the stage times are those of the steps after the
+        last step that compiled."""
         steps, wall = self.steps_this_run, self.loop_wall_seconds()
-        timed = steps - 1
-        first = self.first_step_seconds or 0.0
-        ns = (wall - first) / (timed * self.cells) * 1e9 if timed > 0 else float("nan")
+        compile_s = self.compile_timer.seconds
+        ns = (wall - compile_s) / (steps * self.cells) * 1e9 if steps else float("nan")
+        timed = self._stage_steps
         stage_ns = {}
         for name, seconds in getattr(self.stepper, "stage_seconds", {}).items():
             stage_ns[name] = seconds / (timed * self.cells) * 1e9 if timed > 0 else float("nan")
@@ -499,7 +508,7 @@ class Simulation:
             "last_dt": self.dt_prev,
             "last_cfl": self.last_cfl, "kinetic_energy": ke, "max_divergence": div,
             "ns_per_cell_step": ns, "stage_ns_per_cell_step": stage_ns,
-            "first_step_s": self.first_step_seconds,
+            "compile_s": compile_s,
         }
         if reason is not None:
             out["reason"] = reason
