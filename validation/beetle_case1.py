@@ -107,7 +107,7 @@ def main() -> int:
     results = ROOT / "validation" / "results" / f"beetle_case1_{args.grid}"
     results.mkdir(parents=True, exist_ok=True)
     command = [sys.executable, "-m", "ibm_solver.cli", "run", str(case.relative_to(ROOT)), "--out",
-               str(run_dir), "--progress", "line"] + (["--restart"] if args.restart else [])
+               str(run_dir), "--progress", "line"] + (["--restart"] if args.restart else ["--overwrite"])
     wall = None
     if not args.report_only:
         t0 = time.time()
