@@ -196,7 +196,8 @@ class Simulation:
         return self.grid.cells
 
     # ------------------------------------------------------------------------------------ schedules
-    def _time_tolerance(self, dt: float) -> float:
+    def time_tolerance(self, dt: float) -> float:
+        """How close to a scheduled output time the state counts as reaching it."""
         return 1e-9 * max(dt, 1e-300) + 1e-12 * abs(self.state.t)
 
     def _next_field_time(self) -> float | None:
@@ -260,7 +261,7 @@ class Simulation:
 
     def _write_fields_if_due(self) -> None:
         target = self._next_field_time()
-        while target is not None and self.state.t >= target - self._time_tolerance(self.dt_prev):
+        while target is not None and self.state.t >= target - self.time_tolerance(self.dt_prev):
             fields_at = self.output_cfg["fields_at"]
             done = self.run_counters["fields_at_done"]
             if done < len(fields_at) and fields_at[done] <= target:

@@ -197,7 +197,7 @@ class VortexSnapshots(Observer):
 
     def on_step(self, sim, dt: float) -> None:
         fields_at = sim.output_cfg["fields_at"]
-        tol = 1e-9 * max(dt, 1e-300) + 1e-12 * abs(sim.state.t)
+        tol = sim.time_tolerance(dt)
         while self.done < len(fields_at) and sim.state.t >= fields_at[self.done] - tol:
             if abs(sim.state.t - fields_at[self.done]) <= max(tol, 0.5 * dt):
                 self.writer.write(sim.state, self.period)
