@@ -10,7 +10,9 @@ jump each grid line carries across the sheet along its own axis, and the pressur
 plate acting on the forced points' volume).  A model of the jump's quadrature is printed beside it: a
 jump that peaks at the leading edge as 1 / sqrt(distance + 0.02 c), carried by each line that crosses
 the planform along the line's axis over the line's cross-section, gives the chordwise share of the
-lines alone.
+lines alone.  C_N and C_T/C_N are of the fluid's momentum balance F + F_lines (the line-pressure force
+included); "recorded" is the share of the force that forces.h5 records, whose pressure part lies along the
+normal (immersed/control_volume.py).
 
     NUMBA_NUM_THREADS=1 python plate_position.py                         # sheet, h = 0.06, offsets 0, h/4, h/2
     NUMBA_NUM_THREADS=1 python plate_position.py --model markers --fractions 0,0.25,0.5,0.75
@@ -88,10 +90,11 @@ def run(model: str, h: float, offset: float, reynolds: float = tp.RE, end: float
 
     forcing, _, _, grid, wall = common.run_case(case, initial=uniform_stream, on_step=on_step,
                                                 bodies=common.as_membranes if model == "markers" else None)
-    m = common.plate_frame_means(forcing, window, tp.SPAN)
+    m = common.plate_frame_means(forcing, window, tp.SPAN, momentum_balance=True)
     R = forcing.bodies[0].state(0.0)[0]
     row = {"model": model, "Re": reynolds, "h": h, "offset/h": round(offset / h, 4), "C_N": round(m["C_N"], 4),
-           "C_T/C_N %": round(100.0 * m["C_T"] / m["C_N"], 2)}
+           "C_T/C_N %": round(100.0 * m["C_T"] / m["C_N"], 2),
+           "recorded C_T/C_N %": round(100.0 * m["C_T_recorded"] / m["C_N"], 2)}
     if pressure:
         fp = np.mean(pressure, axis=0) * 2.0 / tp.SPAN
         row["pressure part C_N"] = round(float(fp @ R[:, 0]), 4)

@@ -87,10 +87,11 @@ def decompose(forces: dict, motion, geom: dict) -> dict:
     with t, dt (time units) and the travel s at r_2 of each step's mid-time (chords)."""
     t, dt = forces["t"], forces["dt"]
     F = np.stack([forces["Fx"], forces["Fy"], forces["Fz"]], axis=1)
+    F_lines = np.stack([forces[f"F{a}_lines"] for a in "xyz"], axis=1)
     axis = np.asarray(motion.axis, float) / np.linalg.norm(motion.axis)
     p = np.asarray(motion.axis_point, float)
     z_mid = 0.5 * (geom["r_root"] + geom["r_tip"])
-    out = {k: np.empty(len(t)) for k in ("C_N", "C_T", "C_S", "C_L", "C_D", "s")}
+    out = {k: np.empty(len(t)) for k in ("C_N", "C_T", "C_S", "C_L", "C_D", "s", "C_T_lines", "C_S_lines")}
     scale = 2.0 / (geom["u2"] ** 2 * geom["area"])
     for i, tm in enumerate(t - 0.5 * dt):
         R, x0 = motion.pose(float(tm))
@@ -101,6 +102,8 @@ def decompose(forces: dict, motion, geom: dict) -> dict:
         out["C_N"][i] = scale * F[i] @ n
         out["C_T"][i] = -scale * F[i] @ R[:, 1]
         out["C_S"][i] = scale * F[i] @ R[:, 2]
+        out["C_T_lines"][i] = -scale * F_lines[i] @ R[:, 1]
+        out["C_S_lines"][i] = scale * F_lines[i] @ R[:, 2]
         out["C_L"][i] = scale * F[i] @ axis
         out["C_D"][i] = -scale * F[i] @ d
         out["s"][i] = geom["r2"] * motion.angle(float(tm)) / geom["chord"]
@@ -128,13 +131,15 @@ def run_one(alpha: float, cfl: float, h: float | None, tag: str, ratio: float | 
     body = case["bodies"]["body"][0]
     geom = plate_geometry(body)
     hist = decompose(read_body_forces(out_dir / "forces.h5", "plate"), sim.solver.bodies[0].motion, geom)
-    m = {k: window_mean(hist, k) for k in ("C_N", "C_T", "C_S", "C_L", "C_D")}
+    m = {k: window_mean(hist, k) for k in ("C_N", "C_T", "C_S", "C_L", "C_D", "C_T_lines", "C_S_lines")}
     share = m["C_T"] / m["C_N"]
     dl = m["C_D"] / m["C_L"] / math.tan(math.radians(alpha)) - 1.0
     row = {"plate": plate, "alpha": alpha, "Re": case["flow"]["reynolds"], "h": case["grid"]["x"]["delta"],
            "ratio": case["grid"]["x"]["ratio"], "offset": offset, "CFL": cfl,
            "C_N": round(m["C_N"], 4), "C_T/C_N %": round(100 * share, 2),
            "C_S/C_N %": round(100 * m["C_S"] / m["C_N"], 2),
+           "lines C_T/C_N %": round(100 * m["C_T_lines"] / m["C_N"], 2),
+           "lines C_S/C_N %": round(100 * m["C_S_lines"] / m["C_N"], 2),
            "D/L/tan(a) - 1 %": round(100 * dl, 2), "C_L": round(m["C_L"], 4), "C_D": round(m["C_D"], 4),
            "C_L Dickinson": round(float(DICKINSON["CL"](alpha)), 4),
            "C_D Dickinson": round(float(DICKINSON["CD"](alpha)), 4),

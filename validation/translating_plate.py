@@ -5,7 +5,9 @@ Galilean pair: the same flow, but only the moving plate sweeps across the grid).
 For each plate model (``slab`` of thickness 0.06 and 0.12, forced from outside with the band;
 ``sheet``, zero thickness, forced from both sides) and each time step (CFL 0.5 and 0.25), it records the
 plate-normal force C_N, the chordwise force towards the trailing edge C_T (both 2 F / (U^2 c b), time
-mean over 1 <= t U / c <= 3) and D / L - tan(alpha) (zero for a force normal to the plate).  Grid:
+mean over 1 <= t U / c <= 3) and D / L - tan(alpha) (zero for a force normal to the plate), of the
+fluid's momentum balance F + F_lines, and the chordwise share of the recorded force (a sheet's pressure part
+along its normal, immersed/control_volume.py; the same as the momentum balance for a slab).  Grid:
 uniform h = 0.06 c around the plate (the coarse beetle's spacing), geometric stretching (1.12) to a
 box of 16 x 12 x 12 chords (moving: walls; fixed: inflow, convective outflow, symmetry sides).
 
@@ -64,10 +66,11 @@ def run_one(model, thickness, moving, cfl, h=H):
 
     forcing, ts, st, grid, wall = common.run_case(case, initial=uniform_stream)
     s = forcing.forces.series("plate")
-    m = common.plate_frame_means(forcing, WINDOW, SPAN)
+    m = common.plate_frame_means(forcing, WINDOW, SPAN, momentum_balance=True)
     cn, ct, cl, cd = m["C_N"], m["C_T"], m["C_y"], m["C_x"]
     return {"model": model, "thickness": thickness if model == "slab" else 0.0, "plate": "moving" if moving else "fixed",
             "h": h, "cfl": cfl, "C_N": round(cn, 4), "C_T": round(ct, 4), "C_T/C_N %": round(100 * ct / cn, 2),
+            "recorded C_T/C_N %": round(100 * m["C_T_recorded"] / cn, 2),
             "D/L/tan(a) - 1 %": round(100 * (cd / cl / math.tan(math.radians(ALPHA_DEG)) - 1), 1),
             "cells": grid.cells, "steps": len(s["t"]), "wall_s": round(wall * len(s["t"]), 1)}, s
 

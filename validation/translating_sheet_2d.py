@@ -47,7 +47,7 @@ def run(moving: bool, cfl: float, h: float, reynolds: float, end: float = WINDOW
             state.u[...] = 1.0
 
     forcing, stepper, state, grid, wall = common.run_case(case, initial=uniform_stream)
-    m = common.plate_frame_means(forcing, WINDOW, grid.z.length)
+    m = common.plate_frame_means(forcing, WINDOW, grid.z.length, momentum_balance=True)
     return {"plate": "moving" if moving else "fixed", "cfl": cfl, "h": h, "Re": reynolds, "C_N": round(m["C_N"], 4),
             "C_T/C_N %": round(100.0 * m["C_T"] / m["C_N"], 2), "KE": round(float(stepper.kinetic_energy(state)), 4),
             "steps": m["steps"], "wall_s": round(wall * m["steps"], 1)}

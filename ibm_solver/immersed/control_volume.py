@@ -18,6 +18,15 @@ RK3 consistency: each substep k contributes, point by point,
 reproduces the time step's momentum balance; the step's record is that sum: the force averaged
 over the step, attributed to the time at the end of the step.  The power uses V at each substep's
 time; the torque is taken about the body's torque point at each substep's pose.
+
+A sheet (zero-thickness plate) takes the pressure part of its force along its normal n.  At a sheet's
+forcing points -f holds the pressure gradient of the substep's predictor, -2 alpha_k G_c p^{k-1} (the
+jump that each grid line crossing the sheet carries across it, along the line's own axis c); a plate of
+zero thickness carries pressure along n only, so each point's pressure term g_p e_c is replaced by its
+projection (g_p n_c) n, which adds up the lines of all three axes with the weights n_c^2 of their
+crossing densities (docs/immersed.md, "The sheet's pressure force").  What the projection leaves out,
+g_p (e_c - n_c n), is the tangential error of the lines' quadrature; it is accumulated as
+``line_pressure`` (force, torque, power), so that force + line_pressure is the fluid's momentum balance.
 """
 from __future__ import annotations
 
@@ -40,6 +49,8 @@ class ForceRecord:
     torque  (3,) torque about the body's torque point (inertial components)
     power   aerodynamic power, spec eq. (3.3) sign
     strips  (nstrip, 3) force per spanwise strip (None without strips); strip_edges body-frame Z
+    line_force, line_torque, line_power   a sheet's tangential line-pressure terms left out of force,
+            torque, power (module doc; zero for other bodies): force + line_force is the momentum balance
     """
 
     body: str
@@ -50,6 +61,9 @@ class ForceRecord:
     power: float
     strips: np.ndarray | None = None
     strip_power: np.ndarray | None = None
+    line_force: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    line_torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    line_power: float = 0.0
 
 
 @dataclass
@@ -59,6 +73,9 @@ class _Accumulator:
     power: float = 0.0
     strips: np.ndarray | None = None
     strip_power: np.ndarray | None = None
+    line_force: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    line_torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    line_power: float = 0.0
 
 
 def _cross_with_axis(r: np.ndarray, comp: int, g: np.ndarray) -> np.ndarray:
@@ -102,13 +119,16 @@ class ControlVolumeForces:
 
     def add(self, k: int, ib: int, points, forcing: np.ndarray, u_before: np.ndarray,
             u_after: np.ndarray, conv_now: np.ndarray, conv_prev: np.ndarray | None, dt: float,
-            pose, momentum_points: np.ndarray | None = None) -> None:
+            pose, momentum_points: np.ndarray | None = None, sheet_pressure=None) -> None:
         """Add substep k's contribution of component ``points.comp`` of body ``ib``.
 
         All arrays are per point of ``points`` (a ComponentPoints): forcing f, u^{k-1}, u^k,
         N(u^{k-1}), N(u^{k-2}) (None: zero).  ``pose`` = (R, x0) at the substep's time.
         ``momentum_points`` (bool per point, None: all): the points whose du/dt + div(uu) enter the
-        integral; the others contribute -f only (a sheet: its forcing points are fluid, not body)."""
+        integral; the others contribute -f only (a sheet: its forcing points are fluid, not body).
+        ``sheet_pressure`` (a sheet only; None: none): ``(g_p, normal, v_normal)`` with g_p the pressure
+        term in -f per point (-2 alpha_k G_c p^{k-1}, per unit volume), the sheet's unit normal (3,) and
+        V . n per point; the pressure term is taken along the normal (module doc)."""
         if points.size == 0:
             return
         body = self.bodies[ib]
@@ -125,12 +145,28 @@ class ControlVolumeForces:
             g = -forcing + np.where(momentum_points, momentum, 0.0)
         g *= points.volume
         c = points.comp
-        acc.force[c] += g.sum()
-        acc.power -= float(np.dot(points.body_velocity, g))
         R, x0 = pose
         tp = np.zeros(3) if body.torque_point is None else np.asarray(body.torque_point, float)
-        ref = x0 + R @ tp
-        acc.torque += _cross_with_axis(points.xyz - ref, c, g)
+        r = points.xyz - (x0 + R @ tp)
+        if sheet_pressure is not None:
+            gp, normal, v_normal = sheet_pressure
+            gp = gp * points.volume        # the pressure term along e_c, per point
+            g -= gp
+            wn = gp * normal[c]            # its projection on the normal: wn n per point
+            along_c = np.zeros(3)
+            along_c[c] = gp.sum()
+            force_n = normal * wn.sum()
+            torque_n = np.cross(wn @ r, normal)
+            power_n = -float(np.dot(wn, v_normal))
+            acc.force += force_n
+            acc.torque += torque_n
+            acc.power += power_n
+            acc.line_force += along_c - force_n
+            acc.line_torque += _cross_with_axis(r, c, gp) - torque_n
+            acc.line_power += -float(np.dot(points.body_velocity, gp)) - power_n
+        acc.force[c] += g.sum()
+        acc.power -= float(np.dot(points.body_velocity, g))
+        acc.torque += _cross_with_axis(r, c, g)
         if acc.strips is not None:
             zb = (points.xyz - x0) @ R[:, 2]
             edges = np.asarray(body.strip_edges, float)
@@ -139,20 +175,26 @@ class ControlVolumeForces:
             n = len(edges) - 1
             acc.strips[:, c] += np.bincount(idx[ok], weights=g[ok], minlength=n)
             acc.strip_power -= np.bincount(idx[ok], weights=(points.body_velocity * g)[ok], minlength=n)
+            if sheet_pressure is not None:
+                acc.strips += np.outer(np.bincount(idx[ok], weights=wn[ok], minlength=n), normal)
+                acc.strip_power -= np.bincount(idx[ok], weights=(wn * v_normal)[ok], minlength=n)
 
     def finish_step(self, t: float, step: int) -> list[ForceRecord]:
         """Close the step: global sums, records; reset the accumulators."""
         records = []
         for ib, body in enumerate(self.bodies):
             acc = self._acc[ib]
-            packed = np.concatenate([acc.force, acc.torque, [acc.power]]
+            packed = np.concatenate([acc.force, acc.torque, [acc.power], acc.line_force, acc.line_torque,
+                                     [acc.line_power]]
                                     + ([acc.strips.ravel(), acc.strip_power] if acc.strips is not None else []))
             packed = np.asarray(self.reduce(packed), dtype=float)
-            rec = ForceRecord(body.name, t, step, packed[0:3].copy(), packed[3:6].copy(), float(packed[6]))
+            rec = ForceRecord(body.name, t, step, packed[0:3].copy(), packed[3:6].copy(), float(packed[6]),
+                              line_force=packed[7:10].copy(), line_torque=packed[10:13].copy(),
+                              line_power=float(packed[13]))
             if acc.strips is not None:
                 n = acc.strips.shape[0]
-                rec.strips = packed[7:7 + 3 * n].reshape(n, 3).copy()
-                rec.strip_power = packed[7 + 3 * n:].copy()
+                rec.strips = packed[14:14 + 3 * n].reshape(n, 3).copy()
+                rec.strip_power = packed[14 + 3 * n:].copy()
             records.append(rec)
             self.history[body.name].append(rec)
             self._acc[ib] = self._new_acc(body)
@@ -160,11 +202,12 @@ class ControlVolumeForces:
         return records
 
     def series(self, name: str) -> dict[str, np.ndarray]:
-        """Time series of one body: t, force (n, 3), torque (n, 3), power (n,)."""
+        """Time series of one body: t, force (n, 3), torque (n, 3), power (n,), line_force (n, 3)."""
         h = self.history[name]
         return {"t": np.array([r.t for r in h]), "force": np.array([r.force for r in h]).reshape(-1, 3),
                 "torque": np.array([r.torque for r in h]).reshape(-1, 3),
-                "power": np.array([r.power for r in h])}
+                "power": np.array([r.power for r in h]),
+                "line_force": np.array([r.line_force for r in h]).reshape(-1, 3)}
 
 
 def timeseries_columns(bodies) -> dict[str, str]:

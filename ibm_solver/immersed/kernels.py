@@ -134,3 +134,21 @@ def shift_and_clear_cut_cells(cells, count, shift, q, cut):
     for m in range(count):
         qf[cells[m]] -= shift
         cf[cells[m]] = False
+
+
+@numba.njit(cache=True, error_model="numpy")
+def face_pressure_gradient(p, comp, ijk, face_spacing):
+    """(G_comp p) at each listed face of component ``comp``: (p[ijk + e_comp] - p[ijk]) / face_spacing[ijk_comp],
+    p at the cell centres (halo layout), ijk (npts, 3) the faces' array indices; per unit length."""
+    out = np.empty(ijk.shape[0])
+    for q in range(ijk.shape[0]):
+        i, j, k = ijk[q, 0], ijk[q, 1], ijk[q, 2]
+        lo = p[i, j, k]
+        if comp == 0:
+            hi = p[i + 1, j, k]
+        elif comp == 1:
+            hi = p[i, j + 1, k]
+        else:
+            hi = p[i, j, k + 1]
+        out[q] = (hi - lo) / face_spacing[ijk[q, comp]]
+    return out

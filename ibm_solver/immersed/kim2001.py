@@ -27,8 +27,9 @@ from .control_volume import ControlVolumeForces
 from .forcing_points import BAND, MAX_FRACTION, classify_component
 from .regularized import RegularizedPlate
 from .shapes import KIND_MEMBRANE, KIND_SHEET
-from .kernels import (apply_targets, clear_mask, cut_cell_totals, mark_cut_cells, scatter_mass_source,
-                      scatter_mass_source_in_cut, shift_and_clear_cut_cells)
+from ..ns.rk3 import SUBSTEPS
+from .kernels import (apply_targets, clear_mask, cut_cell_totals, face_pressure_gradient, mark_cut_cells,
+                      scatter_mass_source, scatter_mass_source_in_cut, shift_and_clear_cut_cells)
 
 logger = logging.getLogger(__name__)
 
@@ -69,6 +70,8 @@ class Kim2001Forcing:
         self.u_before = [[None] * 3 for _ in self.bodies]
         self._key = [None] * len(self.bodies)
         self._pose = [None] * len(self.bodies)
+        self._motion = [None] * len(self.bodies)          # (v0, omega) at the substep's time
+        self._sheet_pressure = [[None] * 3 for _ in self.bodies]   # a sheet's -2 alpha_k G_c p^{k-1} per point
         self.forces = ControlVolumeForces(self.bodies, reduce=decomposition.allreduce_sum)
         self._sheet = [b.shape.kind == KIND_SHEET for b in self.bodies]
         # zero-thickness plates forced through markers (:mod:`.regularized`); None for the other bodies
@@ -103,6 +106,7 @@ class Kim2001Forcing:
             R, x0, v0, om = body.state(t)
             key = np.concatenate([R.ravel(), x0, v0, om])
             self._pose[ib] = (R, x0)
+            self._motion[ib] = (v0, om)
             if self._key[ib] is not None and np.array_equal(key, self._key[ib]):
                 continue
             self._key[ib] = key
@@ -128,12 +132,16 @@ class Kim2001Forcing:
         self.update(t_k)
         if state is not None:
             vel = state.velocity
+            two_alpha = SUBSTEPS[k].two_alpha
             for ib in range(len(self.bodies)):
                 if self._plates[ib] is not None:
                     continue
                 for c in range(3):
                     pts = self.points[ib][c]
                     self.u_before[ib][c] = vel[c].reshape(-1)[pts.flat]
+                    if self._sheet[ib]:
+                        gp = face_pressure_gradient(state.p, c, pts.ijk, self.grid.axes[c].face_spacing)
+                        self._sheet_pressure[ib][c] = np.where(pts.inside, 0.0, -two_alpha * gp)
 
     def force_component(self, comp: int, increment: np.ndarray, u_prev: np.ndarray):
         mask = self._mask[comp]
@@ -220,10 +228,23 @@ class Kim2001Forcing:
                 n_prev = _gather(conv_prev, c, pts, self.grid.array_shape)
                 self.forces.add(k, ib, pts, self.forcing[ib][c], self.u_before[ib][c], u_after,
                                 n_now, n_prev, self._dt, self._pose[ib],
-                                pts.inside if self._sheet[ib] else None)
+                                pts.inside if self._sheet[ib] else None, self._sheet_pressure_terms(ib, c))
         if k == self.forces.n_substeps - 1:
             # the stepper advances state.t and state.step after this call: record the step's end
             self.forces.finish_step(self._t_k, state.step + 1)
+
+    def _sheet_pressure_terms(self, ib: int, c: int):
+        """(g_p, n, V . n) of a sheet's points of component c for ControlVolumeForces.add; None for other
+        bodies or when no pressure was gathered (a substep begun without the state)."""
+        gp = self._sheet_pressure[ib][c]
+        if not self._sheet[ib] or gp is None or gp.size != self.points[ib][c].size:
+            return None
+        R, x0 = self._pose[ib]
+        v0, om = self._motion[ib]
+        normal = R[:, 0]
+        # V . n = v0 . n + (omega x (x - x0)) . n = v0 . n + (x - x0) . (n x omega)
+        v_normal = float(v0 @ normal) + (self.points[ib][c].xyz - x0) @ np.cross(normal, om)
+        return gp, normal, v_normal
 
     # -- diagnostics -------------------------------------------------------------------------
     def body_points(self, ib: int, comp: int):

@@ -41,6 +41,18 @@ SHARED_COLUMNS = {"t": "end time of the step (case time units)", "step": "step n
 STRIP_QUANTITIES = ("Fx", "Fy", "Fz", "P")
 
 
+LINE_COLUMNS = {**{f"F{a}_lines": f"a sheet's tangential line-pressure force left out of F{a} (0 for other "
+                                 "bodies; F + F_lines is the fluid's momentum balance)" for a in "xyz"},
+                "P_lines": "the power of F_lines, left out of P"}
+
+
+def line_columns(rec) -> dict[str, float]:
+    """The LINE_COLUMNS of a ForceRecord (immersed/control_volume.py, module doc)."""
+    row = {f"F{a}_lines": float(v) for a, v in zip("xyz", rec.line_force)}
+    row["P_lines"] = float(rec.line_power)
+    return row
+
+
 def strip_column(i: int, q: str) -> str:
     return f"strip.{i:02d}.{q}"
 
@@ -76,6 +88,7 @@ class RigidBodyColumns:
         for a in "xyz":
             cols[f"C_F{a}"] = f"force coefficient 2 F{a} / (U^2 A)"
         cols["C_P"] = "power coefficient 2 P / (U^3 A)"
+        cols.update(LINE_COLUMNS)
         for i in range(self.n_strips):
             for q in STRIP_QUANTITIES:
                 cols[strip_column(i, q)] = f"strip {i}: {cols[q]}"
@@ -91,6 +104,7 @@ class RigidBodyColumns:
             row[f"T{a}"] = float(m)
         row["P"] = float(rec.power)
         row["C_P"] = float(2.0 * rec.power / (self.velocity ** 3 * self.area))
+        row.update(line_columns(rec))
         if self.n_strips and rec.strips is not None:
             for i in range(self.n_strips):
                 for q, v in zip(STRIP_QUANTITIES, (*rec.strips[i], rec.strip_power[i])):
