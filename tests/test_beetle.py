@@ -247,8 +247,13 @@ def test_plate_frame_columns_rotate_the_force_and_split_the_power(small_run):
         Q = rz(-beta) @ ry(forces["phi"][i]) @ rz(forces["eta"][i])
         fw = Q.T @ np.array([forces["Fx"][i], forces["Fy"][i], forces["Fz"][i]])
         np.testing.assert_allclose([forces["F_n"][i], forces["F_c"][i], forces["F_s"][i]], fw, rtol=1e-10, atol=1e-12)
+        # the sheet's line-pressure force left out of F is tangential to the plate at each substep (wing x
+        # is its normal, which turns by a few degrees over a step of this coarse run)
+        lines = Q.T @ np.array([forces["Fx_lines"][i], forces["Fy_lines"][i], forces["Fz_lines"][i]])
+        assert abs(lines[0]) <= 0.1 * np.linalg.norm(lines)
     area = flapping_setup(case).reference_area
     np.testing.assert_allclose(forces["C_T"], -2 * forces["F_c"] / area, rtol=1e-12)
+    assert np.abs(forces["C_T_lines"]).max() > 0.0
     np.testing.assert_allclose(forces["C_P_sweep"] + forces["C_P_pitch"], 2 * (forces["P_sweep"] + forces["P_pitch"]) / area,
                                rtol=1e-12)
     # the split is of -omega . T with omega at the step end, P the step average: equal to a few percent

@@ -268,7 +268,8 @@ def plate_frame_windows(run: RunData, index: int, model: ModelCurves) -> list[di
     """Time means of the plate-frame force (C_N normal, C_T chordwise towards the trailing edge), the
     lift, drag and power with its sweep and pitch parts over the half-strokes and mid-stroke windows
     (t/T within period ``index``) of the CFD, beside the model's over the same phases (None: the run's
-    forces.h5 has no plate-frame columns)."""
+    forces.h5 has no plate-frame columns); ``lines_chordwise_share``: the sheet's line-pressure chordwise
+    force left out of the record (forces.h5 C_T_lines, where present) over the CFD's C_N."""
     f = run.forces
     if "C_N" not in f:
         return None
@@ -284,8 +285,11 @@ def plate_frame_windows(run: RunData, index: int, model: ModelCurves) -> list[di
         cfd = {k: float(np.dot(dt[m], f[k][sel][m]) / dt[m].sum()) for k in PLATE_FRAME_KEYS}
         mod = {k: float(np.mean((model.plate_frame[k] if k in model.plate_frame else getattr(model, k))[mm]))
                for k in PLATE_FRAME_KEYS}
-        rows.append({"window": name, "t_over_T": [lo, hi], "cfd": cfd, "model": mod,
-                     "cfd_chordwise_share": cfd["C_T"] / cfd["C_N"], "model_chordwise_share": mod["C_T"] / mod["C_N"]})
+        row = {"window": name, "t_over_T": [lo, hi], "cfd": cfd, "model": mod,
+               "cfd_chordwise_share": cfd["C_T"] / cfd["C_N"], "model_chordwise_share": mod["C_T"] / mod["C_N"]}
+        if "C_T_lines" in f:
+            row["lines_chordwise_share"] = float(np.dot(dt[m], f["C_T_lines"][sel][m]) / dt[m].sum()) / cfd["C_N"]
+        rows.append(row)
     return rows
 
 

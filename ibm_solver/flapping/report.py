@@ -313,14 +313,20 @@ def _plate_frame_table(run, index, model, store, missing) -> list[str]:
         missing.append(f"plate-frame force and power split, period {index}: forces.h5 has no C_N / C_T columns")
         return []
     store[str(index)] = rows
+    lines = "lines_chordwise_share" in rows[0]
     out = [f"Plate-frame force and power split, period {index} (CFD / {model.label}; C_T is the chordwise force "
-           "towards the trailing edge, C_N the plate-normal force, C_P = C_P_sweep + C_P_pitch):", "",
-           "| window | C_N | C_T | C_T / C_N | C_L | C_D | C_P | C_P_sweep | C_P_pitch |", "|---|---|---|---|---|---|---|---|---|"]
+           "towards the trailing edge, C_N the plate-normal force, C_P = C_P_sweep + C_P_pitch"
+           + ("; the last column is the sheet's line-pressure chordwise force left out of the record, over C_N, "
+              "docs/immersed.md" if lines else "") + "):", "",
+           "| window | C_N | C_T | C_T / C_N | C_L | C_D | C_P | C_P_sweep | C_P_pitch |" + (" left out |" if lines else ""),
+           "|---|---|---|---|---|---|---|---|---|" + ("---|" if lines else "")]
     for r in rows:
         c, m = r["cfd"], r["model"]
         cells = [f"{_fmt(c[k])} / {_fmt(m[k])}" for k in ("C_N", "C_T")]
         cells.append(f"{100 * r['cfd_chordwise_share']:+.1f}% / {100 * r['model_chordwise_share']:+.1f}%")
         cells += [f"{_fmt(c[k])} / {_fmt(m[k])}" for k in ("C_L", "C_D", "C_P", "C_P_sweep", "C_P_pitch")]
+        if lines:
+            cells.append(f"{100 * r['lines_chordwise_share']:+.1f}%")
         out.append(f"| {r['window']} (t/T {r['t_over_T'][0]:g}-{r['t_over_T'][1]:g}) | " + " | ".join(cells) + " |")
     return out + [""]
 
