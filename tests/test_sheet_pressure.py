@@ -24,7 +24,8 @@ def _sheet_body(strips=None):
 
 def test_projection_keeps_the_normal_part_and_line_force_holds_the_rest():
     """Synthetic points of one component: the projected record plus line_force/torque/power equals the record
-    without projection; line_force is tangential; the projected part is along n and the strips add up."""
+    without projection; line_force is tangential; the projected part is along n and the strips add up; with
+    the layer terms the record adds up to -sum f dV."""
     rng = np.random.default_rng(3)
     n = np.array([0.6, 0.8, 0.0])
     R, x0 = np.eye(3), np.array([0.1, -0.2, 0.0])
@@ -34,9 +35,9 @@ def test_projection_keeps_the_normal_part_and_line_force_holds_the_rest():
         f, ub, ua = rng.normal(size=7), rng.normal(size=7), rng.normal(size=7)
         gp, vn = rng.normal(size=7), rng.normal(size=7)
         plain = ControlVolumeForces([_sheet_body(np.array([0.0, 0.5, 1.0]))])
-        plain.add(0, 0, pts, f, ub, ua, ua, None, 0.1, (R, x0), np.zeros(7, bool))
+        plain.add(0, 0, pts, f, ub, ua, ua, None, 0.1, (R, x0))
         proj = ControlVolumeForces([_sheet_body(np.array([0.0, 0.5, 1.0]))])
-        proj.add(0, 0, pts, f, ub, ua, ua, None, 0.1, (R, x0), np.zeros(7, bool), (gp, n, vn))
+        proj.add(0, 0, pts, f, ub, ua, ua, None, 0.1, (R, x0), (gp, n, vn))
         a, b = plain.finish_step(1.0, 1)[0], proj.finish_step(1.0, 1)[0]
         np.testing.assert_allclose(b.force + b.line_force, a.force, atol=1e-13)
         np.testing.assert_allclose(b.torque + b.line_torque, a.torque, atol=1e-13)
@@ -50,6 +51,12 @@ def test_projection_keeps_the_normal_part_and_line_force_holds_the_rest():
         e[comp] = 1.0
         np.testing.assert_allclose(b.force - a.force, n * n[comp] * w.sum() - e * w.sum(), atol=1e-13)
         assert b.power - a.power == pytest.approx(-n[comp] * np.dot(w, vn) + np.dot(pts.body_velocity, w), abs=1e-13)
+        # the layer terms: -(du/dt + gamma N) dV, so that force + line_force + layer_force = -sum f dV
+        momentum = ((ua - ub) / 0.1 + SUBSTEPS[0].gamma * ua) * pts.volume
+        np.testing.assert_allclose(b.layer_force, -e * momentum.sum(), atol=1e-13)
+        np.testing.assert_allclose(b.force + b.line_force + b.layer_force, -e * np.sum(f * pts.volume), atol=1e-12)
+        assert b.power + b.line_power + b.layer_power == pytest.approx(np.dot(pts.body_velocity, f * pts.volume),
+                                                                      abs=1e-12)
 
 
 class TiltedTranslation:
@@ -105,17 +112,17 @@ def test_spinning_sheet_pressure_force_is_normal_and_momentum_balance_is_kept():
 
 
 def _spinning_sheet_run_without_projection():
-    original = Kim2001Forcing._sheet_pressure_terms
-    Kim2001Forcing._sheet_pressure_terms = lambda self, ib, c: None
+    original = Kim2001Forcing.sheet_pressure_terms
+    Kim2001Forcing.sheet_pressure_terms = lambda self, ib, c, k, p: None
     try:
         return _spinning_sheet_run()
     finally:
-        Kim2001Forcing._sheet_pressure_terms = original
+        Kim2001Forcing.sheet_pressure_terms = original
 
 
 def test_face_pressure_gradient_of_a_linear_field_and_the_gathered_term():
     """G_c p of p = a . x on a stretched grid is a_c at every face; the pressure term the forcing gathers at
-    the start of substep k is -2 alpha_k G_c p^{k-1} at the sheet's points (zero on the sheet itself)."""
+    the end of substep k is -2 alpha_k G_c p^k at the sheet's points, with V . n of the rigid motion."""
     ibm, st, g = _spinning_sheet_run(steps=1)
     a = np.array([0.3, -1.1, 0.7])
     cx, cy, cz = (ax.centres for ax in g.axes)
@@ -124,8 +131,10 @@ def test_face_pressure_gradient_of_a_linear_field_and_the_gathered_term():
         pts = ibm.points[0][c]
         gp = face_pressure_gradient(st.p, c, pts.ijk, g.axes[c].face_spacing)
         np.testing.assert_allclose(gp, a[c], rtol=1e-12)
-    ibm.begin_substep(1, st.t + 0.01, 0.02, st)
     for c in range(3):
-        pts = ibm.points[0][c]
-        expect = np.where(pts.inside, 0.0, -SUBSTEPS[1].two_alpha * a[c])
-        np.testing.assert_allclose(ibm._sheet_pressure[0][c], expect, rtol=1e-12)
+        gp, n, vn = ibm.sheet_pressure_terms(0, c, 1, st.p)
+        np.testing.assert_allclose(gp, -SUBSTEPS[1].two_alpha * a[c], rtol=1e-12)
+        R, x0 = ibm._pose[0]
+        v0, om = ibm._motion[0]
+        V = v0 + np.cross(om, ibm.points[0][c].xyz - x0)
+        np.testing.assert_allclose(vn, V @ R[:, 0], rtol=1e-12, atol=1e-14)

@@ -136,9 +136,8 @@ def pressure_part(cfl: float, grid: str = "coarse", periods: float = 0.5, case: 
     periods in this process (the half-stroke changes of :func:`case_text` on the coarse grid; otherwise the
     case's own time step), with the pressure
     part of the wing force (``plate_position.pressure_gradient_force``) in the wing's frame at every step:
-    the chordwise shares of the fluid's momentum balance F + F_lines (the force before the pressure part is
-    taken along the normal, immersed/control_volume.py) and of its pressure part over each mid-stroke window
-    (and the first half-stroke); the recorded force's chordwise share is that "rest".  Writes results/beetle_half_stroke/sheet_pressure_part[_<grid>_<periods>T].json."""
+    the chordwise shares of the fluid's momentum balance -sum f dV = F + F_lines + F_layer (immersed/
+    control_volume.py) and of its pressure part over each mid-stroke window (and the first half-stroke).  Writes results/beetle_half_stroke/sheet_pressure_part[_<grid>_<periods>T].json."""
     import plate_position
     from ibm_solver.casefile.loader import case_from_dict
     from ibm_solver.observers import StepCallback
@@ -161,7 +160,7 @@ def pressure_part(cfl: float, grid: str = "coarse", periods: float = 0.5, case: 
         ib = [b.name for b in forcing.bodies].index("wing")
         R = forcing._pose[ib][0]
         rec = forcing.forces.last_records[ib]
-        F = rec.force + rec.line_force     # the momentum balance: the pressure part as the lines carry it
+        F = rec.force + rec.line_force + rec.layer_force    # the momentum balance -sum f dV
         Fp = plate_position.pressure_gradient_force(sim.state, forcing, sim.grid)
         rows.append([sim.state.t / period, F @ R[:, 0], -F @ R[:, 1], -Fp @ R[:, 1]])
 

@@ -155,14 +155,15 @@ def plate_frame_means(forcing, window, length: float, body: str = "plate", momen
     """Time means over ``window`` = (t0, t1] of a fixed-orientation plate's force as 2 F / length (U = c =
     1; ``length`` the span, or the z width in 2D): ``C_N`` along the body x axis (the plate normal),
     ``C_T`` towards the trailing edge (against the body y axis) and the inertial ``C_x``, ``C_y``.
-    ``momentum_balance``: the fluid's momentum balance F + F_lines instead of the recorded force (they differ
-    for a sheet by the tangential line-pressure force, immersed/control_volume.py); ``C_T_recorded`` is the
-    recorded force's either way."""
+    ``momentum_balance``: the fluid's momentum balance -sum f dV = F + F_lines + F_layer instead of the recorded
+    force (they differ for a sheet by the tangential line-pressure force and the forcing layer's fluid,
+    immersed/control_volume.py); ``C_T_recorded`` is the recorded force's either way."""
     s = forcing.forces.series(body)
     R = forcing.bodies[[b.name for b in forcing.bodies].index(body)].state(0.0)[0]
     sel = (s["t"] > window[0]) & (s["t"] <= window[1])
     recorded = np.mean(s["force"][sel], axis=0)
-    mean = recorded + np.mean(s["line_force"][sel], axis=0) if momentum_balance else recorded
+    mean = (recorded + np.mean(s["line_force"][sel] + s["layer_force"][sel], axis=0) if momentum_balance
+            else recorded)
     coef = 2.0 / length
     return {"C_N": coef * float(mean @ R[:, 0]), "C_T": -coef * float(mean @ R[:, 1]),
             "C_x": coef * float(mean[0]), "C_y": coef * float(mean[1]), "steps": int(s["t"].size),

@@ -10,9 +10,9 @@ jump each grid line carries across the sheet along its own axis, and the pressur
 plate acting on the forced points' volume).  A model of the jump's quadrature is printed beside it: a
 jump that peaks at the leading edge as 1 / sqrt(distance + 0.02 c), carried by each line that crosses
 the planform along the line's axis over the line's cross-section, gives the chordwise share of the
-lines alone.  C_N and C_T/C_N are of the fluid's momentum balance F + F_lines (the line-pressure force
-included); "recorded" is the share of the force that forces.h5 records, whose pressure part lies along the
-normal (immersed/control_volume.py).
+lines alone.  C_N and C_T/C_N are of the fluid's momentum balance -sum f dV = F + F_lines + F_layer (the
+line-pressure force and the forcing layer's fluid included); "recorded" is the share of the force that
+forces.h5 records: the stress on the sheet, its pressure part along the normal (immersed/control_volume.py).
 
     NUMBA_NUM_THREADS=1 python plate_position.py                         # sheet, h = 0.06, offsets 0, h/4, h/2
     NUMBA_NUM_THREADS=1 python plate_position.py --model markers --fractions 0,0.25,0.5,0.75

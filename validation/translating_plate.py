@@ -5,9 +5,10 @@ Galilean pair: the same flow, but only the moving plate sweeps across the grid).
 For each plate model (``slab`` of thickness 0.06 and 0.12, forced from outside with the band;
 ``sheet``, zero thickness, forced from both sides) and each time step (CFL 0.5 and 0.25), it records the
 plate-normal force C_N, the chordwise force towards the trailing edge C_T (both 2 F / (U^2 c b), time
-mean over 1 <= t U / c <= 3) and D / L - tan(alpha) (zero for a force normal to the plate), of the
-fluid's momentum balance F + F_lines, and the chordwise share of the recorded force (a sheet's pressure part
-along its normal, immersed/control_volume.py; the same as the momentum balance for a slab).  Grid:
+mean over 1 <= t U / c <= 3) and D / L - tan(alpha) (zero for a force normal to the plate), for a sheet of
+the fluid's momentum balance -sum f dV = F + F_lines + F_layer, and the chordwise share of the recorded force
+(for a sheet the stress on it, its pressure part along its normal, immersed/control_volume.py; for a slab
+the two are the same).  Grid:
 uniform h = 0.06 c around the plate (the coarse beetle's spacing), geometric stretching (1.12) to a
 box of 16 x 12 x 12 chords (moving: walls; fixed: inflow, convective outflow, symmetry sides).
 

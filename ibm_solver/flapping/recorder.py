@@ -14,9 +14,10 @@ step's record (the force averaged over the step [t - dt, t]) gives, in the group
                               parts, from the step's torque about the shoulder and omega at t
   C_P_sweep C_P_pitch         2 P_sweep / AR, 2 P_pitch / AR
   phi eta dphi                the kinematics at t (rad, rad per CFD time unit)
-  Fx_lines Fy_lines Fz_lines  a sheet's tangential line-pressure force, left out of F (inertial; F + F_lines is
-  P_lines                     the fluid's momentum balance, immersed/control_volume.py), and its power
-  C_T_lines                   its chordwise part towards the trailing edge, -2 (Q^T F_lines)_y / AR
+  F{x,y,z}_lines P_lines      a sheet's tangential line-pressure force and its power, left out of F and P
+  F{x,y,z}_layer P_layer      the force of the fluid in its forcing layer and its power, left out (inertial;
+                              F + F_lines + F_layer = -sum f dV, immersed/control_volume.py)
+  C_T_lines                   the chordwise part of F_lines towards the trailing edge, -2 (Q^T F_lines)_y / AR
   strip.NN.{Fx,Fy,Fz,P,L,D}   the same per spanwise strip NN (equal strips of the body's span)
 
 next to the shared t, step, dt at the file's root.  Kinematic angles are taken at the step's end time t
@@ -33,7 +34,7 @@ import h5py
 import numpy as np
 
 from ..kinematics import Kinematics
-from ..observers.body_forces import LINE_COLUMNS, line_columns, strip_column
+from ..observers.body_forces import SHEET_COLUMNS, sheet_columns, strip_column
 from .coefficients import force_coefficient, lift_drag, power_coefficient, vertical_force_eq28
 
 logger = logging.getLogger(__name__)
@@ -56,7 +57,7 @@ WING_COLUMNS = {
     "P_pitch": "pitch power -etadot T_z,wing (rho U^3 c_mean^2)",
     "C_P_sweep": "2 P_sweep / AR", "C_P_pitch": "2 P_pitch / AR",
     "phi": "sweep angle at t (rad)", "eta": "pitch angle at t (rad)", "dphi": "sweep rate at t (rad per c_mean/U)",
-    **LINE_COLUMNS,
+    **SHEET_COLUMNS,
     "C_T_lines": "chordwise part of F_lines towards the trailing edge, -2 (Q^T F_lines)_y / AR",
 }
 STRIP_QUANTITIES = ("Fx", "Fy", "Fz", "P", "L", "D")
@@ -113,7 +114,7 @@ class WingColumns:
                "P_sweep": p_sweep, "P_pitch": p_pitch,
                "C_P_sweep": float(power_coefficient(p_sweep, area)),
                "C_P_pitch": float(power_coefficient(p_pitch, area)),
-               **line_columns(rec),
+               **sheet_columns(rec),
                "C_T_lines": float(force_coefficient(-(Q.T @ rec.line_force)[1], area))}
         if self.n_strips and rec.strips is not None:
             sw = rec.strips @ Q  # rows: wing-frame components of each strip's force

@@ -19,14 +19,19 @@ reproduces the time step's momentum balance; the step's record is that sum: the 
 over the step, attributed to the time at the end of the step.  The power uses V at each substep's
 time; the torque is taken about the body's torque point at each substep's pose.
 
-A sheet (zero-thickness plate) takes the pressure part of its force along its normal n.  At a sheet's
-forcing points -f holds the pressure gradient of the substep's predictor, -2 alpha_k G_c p^{k-1} (the
-jump that each grid line crossing the sheet carries across it, along the line's own axis c); a plate of
-zero thickness carries pressure along n only, so each point's pressure term g_p e_c is replaced by its
-projection (g_p n_c) n, which adds up the lines of all three axes with the weights n_c^2 of their
-crossing densities (docs/immersed.md, "The sheet's pressure force").  What the projection leaves out,
-g_p (e_c - n_c n), is the tangential error of the lines' quadrature; it is accumulated as
-``line_pressure`` (force, torque, power), so that force + line_pressure is the fluid's momentum balance.
+A sheet (zero-thickness plate): its control volume is the union of its forcing points' (the layer of
+points on either side of it), with the same integrand, so that the record is the discrete stress on the
+sheet, -2 alpha_k G_c (p^{k-1} + phi_k) + (2 alpha_k / Re) L u^{k-1} per point, and not the inertia and
+momentum flux of the fluid in that layer (``layer_*`` below: the force of that fluid, which moves partly
+with the sheet, is first order in the spacing).  The pressure term of that stress, taken as
+-2 alpha_k G_c p^k (p at the end of the substep; it differs from G_c (p^{k-1} + phi_k) by the viscous
+part (alpha_k dt / Re) G_c L phi_k of the pressure update), is the jump that each grid line crossing the
+sheet carries across it along its own axis c; a plate of zero thickness carries pressure along its normal
+n only, so each point's pressure term g_p e_c is replaced by its projection (g_p n_c) n, which adds up the
+lines of all three axes with the weights n_c^2 of their crossing densities (docs/immersed.md, "The sheet's
+force").  What the projection leaves out, g_p (e_c - n_c n), the tangential error of the lines'
+quadrature, is accumulated as ``line_*`` (force, torque, power), and the layer's -(du/dt + div(uu)) dV as
+``layer_*``, so that force + line_force + layer_force is -sum f dV, the fluid's momentum balance.
 """
 from __future__ import annotations
 
@@ -50,7 +55,9 @@ class ForceRecord:
     power   aerodynamic power, spec eq. (3.3) sign
     strips  (nstrip, 3) force per spanwise strip (None without strips); strip_edges body-frame Z
     line_force, line_torque, line_power   a sheet's tangential line-pressure terms left out of force,
-            torque, power (module doc; zero for other bodies): force + line_force is the momentum balance
+            torque, power (module doc; zero for other bodies)
+    layer_force, layer_torque, layer_power   a sheet's forcing-layer fluid terms left out (module doc):
+            force + line_force + layer_force is -sum f dV
     """
 
     body: str
@@ -64,6 +71,9 @@ class ForceRecord:
     line_force: np.ndarray = field(default_factory=lambda: np.zeros(3))
     line_torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
     line_power: float = 0.0
+    layer_force: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    layer_torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    layer_power: float = 0.0
 
 
 @dataclass
@@ -76,6 +86,9 @@ class _Accumulator:
     line_force: np.ndarray = field(default_factory=lambda: np.zeros(3))
     line_torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
     line_power: float = 0.0
+    layer_force: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    layer_torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    layer_power: float = 0.0
 
 
 def _cross_with_axis(r: np.ndarray, comp: int, g: np.ndarray) -> np.ndarray:
@@ -119,30 +132,23 @@ class ControlVolumeForces:
 
     def add(self, k: int, ib: int, points, forcing: np.ndarray, u_before: np.ndarray,
             u_after: np.ndarray, conv_now: np.ndarray, conv_prev: np.ndarray | None, dt: float,
-            pose, momentum_points: np.ndarray | None = None, sheet_pressure=None) -> None:
+            pose, sheet_pressure=None) -> None:
         """Add substep k's contribution of component ``points.comp`` of body ``ib``.
 
         All arrays are per point of ``points`` (a ComponentPoints): forcing f, u^{k-1}, u^k,
         N(u^{k-1}), N(u^{k-2}) (None: zero).  ``pose`` = (R, x0) at the substep's time.
-        ``momentum_points`` (bool per point, None: all): the points whose du/dt + div(uu) enter the
-        integral; the others contribute -f only (a sheet: its forcing points are fluid, not body).
         ``sheet_pressure`` (a sheet only; None: none): ``(g_p, normal, v_normal)`` with g_p the pressure
-        term in -f per point (-2 alpha_k G_c p^{k-1}, per unit volume), the sheet's unit normal (3,) and
-        V . n per point; the pressure term is taken along the normal (module doc)."""
+        term per point (-2 alpha_k G_c p^k, per unit volume), the sheet's unit normal (3,) and V . n per
+        point: the pressure term is taken along the normal, and the layer terms are recorded (module doc)."""
         if points.size == 0:
             return
         body = self.bodies[ib]
         acc = self._acc[ib]
         gamma, zeta = SUBSTEPS[k].gamma, SUBSTEPS[k].zeta
-        if momentum_points is None:
-            g = -forcing + (u_after - u_before) / dt + gamma * conv_now
-            if conv_prev is not None and zeta != 0.0:
-                g += zeta * conv_prev
-        else:
-            momentum = (u_after - u_before) / dt + gamma * conv_now
-            if conv_prev is not None and zeta != 0.0:
-                momentum += zeta * conv_prev
-            g = -forcing + np.where(momentum_points, momentum, 0.0)
+        momentum = (u_after - u_before) / dt + gamma * conv_now
+        if conv_prev is not None and zeta != 0.0:
+            momentum += zeta * conv_prev
+        g = momentum - forcing
         g *= points.volume
         c = points.comp
         R, x0 = pose
@@ -164,6 +170,10 @@ class ControlVolumeForces:
             acc.line_force += along_c - force_n
             acc.line_torque += _cross_with_axis(r, c, gp) - torque_n
             acc.line_power += -float(np.dot(points.body_velocity, gp)) - power_n
+            layer = momentum * points.volume
+            acc.layer_force[c] -= layer.sum()
+            acc.layer_torque -= _cross_with_axis(r, c, layer)
+            acc.layer_power += float(np.dot(points.body_velocity, layer))
         acc.force[c] += g.sum()
         acc.power -= float(np.dot(points.body_velocity, g))
         acc.torque += _cross_with_axis(r, c, g)
@@ -185,16 +195,17 @@ class ControlVolumeForces:
         for ib, body in enumerate(self.bodies):
             acc = self._acc[ib]
             packed = np.concatenate([acc.force, acc.torque, [acc.power], acc.line_force, acc.line_torque,
-                                     [acc.line_power]]
+                                     [acc.line_power], acc.layer_force, acc.layer_torque, [acc.layer_power]]
                                     + ([acc.strips.ravel(), acc.strip_power] if acc.strips is not None else []))
             packed = np.asarray(self.reduce(packed), dtype=float)
             rec = ForceRecord(body.name, t, step, packed[0:3].copy(), packed[3:6].copy(), float(packed[6]),
                               line_force=packed[7:10].copy(), line_torque=packed[10:13].copy(),
-                              line_power=float(packed[13]))
+                              line_power=float(packed[13]), layer_force=packed[14:17].copy(),
+                              layer_torque=packed[17:20].copy(), layer_power=float(packed[20]))
             if acc.strips is not None:
                 n = acc.strips.shape[0]
-                rec.strips = packed[14:14 + 3 * n].reshape(n, 3).copy()
-                rec.strip_power = packed[14 + 3 * n:].copy()
+                rec.strips = packed[21:21 + 3 * n].reshape(n, 3).copy()
+                rec.strip_power = packed[21 + 3 * n:].copy()
             records.append(rec)
             self.history[body.name].append(rec)
             self._acc[ib] = self._new_acc(body)
@@ -202,12 +213,13 @@ class ControlVolumeForces:
         return records
 
     def series(self, name: str) -> dict[str, np.ndarray]:
-        """Time series of one body: t, force (n, 3), torque (n, 3), power (n,), line_force (n, 3)."""
+        """Time series of one body: t, force (n, 3), torque (n, 3), power (n,), line_force, layer_force (n, 3)."""
         h = self.history[name]
         return {"t": np.array([r.t for r in h]), "force": np.array([r.force for r in h]).reshape(-1, 3),
                 "torque": np.array([r.torque for r in h]).reshape(-1, 3),
                 "power": np.array([r.power for r in h]),
-                "line_force": np.array([r.line_force for r in h]).reshape(-1, 3)}
+                "line_force": np.array([r.line_force for r in h]).reshape(-1, 3),
+                "layer_force": np.array([r.layer_force for r in h]).reshape(-1, 3)}
 
 
 def timeseries_columns(bodies) -> dict[str, str]:

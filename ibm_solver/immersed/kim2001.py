@@ -71,7 +71,6 @@ class Kim2001Forcing:
         self._key = [None] * len(self.bodies)
         self._pose = [None] * len(self.bodies)
         self._motion = [None] * len(self.bodies)          # (v0, omega) at the substep's time
-        self._sheet_pressure = [[None] * 3 for _ in self.bodies]   # a sheet's -2 alpha_k G_c p^{k-1} per point
         self.forces = ControlVolumeForces(self.bodies, reduce=decomposition.allreduce_sum)
         self._sheet = [b.shape.kind == KIND_SHEET for b in self.bodies]
         # zero-thickness plates forced through markers (:mod:`.regularized`); None for the other bodies
@@ -132,16 +131,12 @@ class Kim2001Forcing:
         self.update(t_k)
         if state is not None:
             vel = state.velocity
-            two_alpha = SUBSTEPS[k].two_alpha
             for ib in range(len(self.bodies)):
                 if self._plates[ib] is not None:
                     continue
                 for c in range(3):
                     pts = self.points[ib][c]
                     self.u_before[ib][c] = vel[c].reshape(-1)[pts.flat]
-                    if self._sheet[ib]:
-                        gp = face_pressure_gradient(state.p, c, pts.ijk, self.grid.axes[c].face_spacing)
-                        self._sheet_pressure[ib][c] = np.where(pts.inside, 0.0, -two_alpha * gp)
 
     def force_component(self, comp: int, increment: np.ndarray, u_prev: np.ndarray):
         mask = self._mask[comp]
@@ -219,8 +214,7 @@ class Kim2001Forcing:
                 if self._plates[ib] is not None:
                     markers, f = self._marker_force[ib][c]
                     zero = np.zeros(markers.size)
-                    self.forces.add(k, ib, markers, f, zero, zero, zero, None, self._dt, self._pose[ib],
-                                    np.zeros(markers.size, np.bool_))
+                    self.forces.add(k, ib, markers, f, zero, zero, zero, None, self._dt, self._pose[ib])
                     continue
                 pts = self.points[ib][c]
                 u_after = vel[c].reshape(-1)[pts.flat]
@@ -228,22 +222,22 @@ class Kim2001Forcing:
                 n_prev = _gather(conv_prev, c, pts, self.grid.array_shape)
                 self.forces.add(k, ib, pts, self.forcing[ib][c], self.u_before[ib][c], u_after,
                                 n_now, n_prev, self._dt, self._pose[ib],
-                                pts.inside if self._sheet[ib] else None, self._sheet_pressure_terms(ib, c))
+                                self.sheet_pressure_terms(ib, c, k, state.p) if self._sheet[ib] else None)
         if k == self.forces.n_substeps - 1:
             # the stepper advances state.t and state.step after this call: record the step's end
             self.forces.finish_step(self._t_k, state.step + 1)
 
-    def _sheet_pressure_terms(self, ib: int, c: int):
-        """(g_p, n, V . n) of a sheet's points of component c for ControlVolumeForces.add; None for other
-        bodies or when no pressure was gathered (a substep begun without the state)."""
-        gp = self._sheet_pressure[ib][c]
-        if not self._sheet[ib] or gp is None or gp.size != self.points[ib][c].size:
-            return None
+    def sheet_pressure_terms(self, ib: int, c: int, k: int, p: np.ndarray):
+        """(g_p, n, V . n) of sheet ``ib``'s points of component c at the end of substep k, for
+        ControlVolumeForces.add: g_p = -2 alpha_k G_c p^k per point (p at the cell centres, halo layout),
+        the sheet's normal (body x) and the rigid velocity's normal part at each point."""
+        pts = self.points[ib][c]
+        gp = -SUBSTEPS[k].two_alpha * face_pressure_gradient(p, c, pts.ijk, self.grid.axes[c].face_spacing)
         R, x0 = self._pose[ib]
         v0, om = self._motion[ib]
         normal = R[:, 0]
         # V . n = v0 . n + (omega x (x - x0)) . n = v0 . n + (x - x0) . (n x omega)
-        v_normal = float(v0 @ normal) + (self.points[ib][c].xyz - x0) @ np.cross(normal, om)
+        v_normal = float(v0 @ normal) + (pts.xyz - x0) @ np.cross(normal, om)
         return gp, normal, v_normal
 
     # -- diagnostics -------------------------------------------------------------------------

@@ -41,15 +41,21 @@ SHARED_COLUMNS = {"t": "end time of the step (case time units)", "step": "step n
 STRIP_QUANTITIES = ("Fx", "Fy", "Fz", "P")
 
 
-LINE_COLUMNS = {**{f"F{a}_lines": f"a sheet's tangential line-pressure force left out of F{a} (0 for other "
-                                 "bodies; F + F_lines is the fluid's momentum balance)" for a in "xyz"},
-                "P_lines": "the power of F_lines, left out of P"}
+SHEET_COLUMNS = {**{f"F{a}_lines": f"a sheet's tangential line-pressure force left out of F{a} (0 for other "
+                                  "bodies)" for a in "xyz"},
+                 "P_lines": "the power of F_lines, left out of P",
+                 **{f"F{a}_layer": f"the force of the fluid in a sheet's forcing layer left out of F{a} (0 for "
+                                   "other bodies; F + F_lines + F_layer = -sum f dV, the fluid's momentum balance)"
+                    for a in "xyz"},
+                 "P_layer": "the power of F_layer, left out of P"}
 
 
-def line_columns(rec) -> dict[str, float]:
-    """The LINE_COLUMNS of a ForceRecord (immersed/control_volume.py, module doc)."""
+def sheet_columns(rec) -> dict[str, float]:
+    """The SHEET_COLUMNS of a ForceRecord (immersed/control_volume.py, module doc)."""
     row = {f"F{a}_lines": float(v) for a, v in zip("xyz", rec.line_force)}
     row["P_lines"] = float(rec.line_power)
+    row.update({f"F{a}_layer": float(v) for a, v in zip("xyz", rec.layer_force)})
+    row["P_layer"] = float(rec.layer_power)
     return row
 
 
@@ -88,7 +94,7 @@ class RigidBodyColumns:
         for a in "xyz":
             cols[f"C_F{a}"] = f"force coefficient 2 F{a} / (U^2 A)"
         cols["C_P"] = "power coefficient 2 P / (U^3 A)"
-        cols.update(LINE_COLUMNS)
+        cols.update(SHEET_COLUMNS)
         for i in range(self.n_strips):
             for q in STRIP_QUANTITIES:
                 cols[strip_column(i, q)] = f"strip {i}: {cols[q]}"
@@ -104,7 +110,7 @@ class RigidBodyColumns:
             row[f"T{a}"] = float(m)
         row["P"] = float(rec.power)
         row["C_P"] = float(2.0 * rec.power / (self.velocity ** 3 * self.area))
-        row.update(line_columns(rec))
+        row.update(sheet_columns(rec))
         if self.n_strips and rec.strips is not None:
             for i in range(self.n_strips):
                 for q, v in zip(STRIP_QUANTITIES, (*rec.strips[i], rec.strip_power[i])):
