@@ -167,7 +167,7 @@ def plate_frame_means(forcing, window, length: float, body: str = "plate", momen
     coef = 2.0 / length
     return {"C_N": coef * float(mean @ R[:, 0]), "C_T": -coef * float(mean @ R[:, 1]),
             "C_x": coef * float(mean[0]), "C_y": coef * float(mean[1]), "steps": int(s["t"].size),
-            "C_T_recorded": -coef * float(recorded @ R[:, 1])}
+            "C_N_recorded": coef * float(recorded @ R[:, 0]), "C_T_recorded": -coef * float(recorded @ R[:, 1])}
 
 
 def results_dir(name: str, tag: str = "") -> Path:

@@ -94,7 +94,8 @@ def run(model: str, h: float, offset: float, reynolds: float = tp.RE, end: float
     R = forcing.bodies[0].state(0.0)[0]
     row = {"model": model, "Re": reynolds, "h": h, "offset/h": round(offset / h, 4), "C_N": round(m["C_N"], 4),
            "C_T/C_N %": round(100.0 * m["C_T"] / m["C_N"], 2),
-           "recorded C_T/C_N %": round(100.0 * m["C_T_recorded"] / m["C_N"], 2)}
+           "recorded C_N": round(m["C_N_recorded"], 4),
+           "recorded C_T/C_N %": round(100.0 * m["C_T_recorded"] / m["C_N_recorded"], 2)}
     if pressure:
         fp = np.mean(pressure, axis=0) * 2.0 / tp.SPAN
         row["pressure part C_N"] = round(float(fp @ R[:, 0]), 4)

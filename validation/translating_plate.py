@@ -71,7 +71,8 @@ def run_one(model, thickness, moving, cfl, h=H):
     cn, ct, cl, cd = m["C_N"], m["C_T"], m["C_y"], m["C_x"]
     return {"model": model, "thickness": thickness if model == "slab" else 0.0, "plate": "moving" if moving else "fixed",
             "h": h, "cfl": cfl, "C_N": round(cn, 4), "C_T": round(ct, 4), "C_T/C_N %": round(100 * ct / cn, 2),
-            "recorded C_T/C_N %": round(100 * m["C_T_recorded"] / cn, 2),
+            "recorded C_N": round(m["C_N_recorded"], 4),
+            "recorded C_T/C_N %": round(100 * m["C_T_recorded"] / m["C_N_recorded"], 2),
             "D/L/tan(a) - 1 %": round(100 * (cd / cl / math.tan(math.radians(ALPHA_DEG)) - 1), 1),
             "cells": grid.cells, "steps": len(s["t"]), "wall_s": round(wall * len(s["t"]), 1)}, s
 
