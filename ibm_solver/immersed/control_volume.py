@@ -76,21 +76,6 @@ class ForceRecord:
     layer_power: float = 0.0
 
 
-@dataclass
-class _Accumulator:
-    force: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    power: float = 0.0
-    strips: np.ndarray | None = None
-    strip_power: np.ndarray | None = None
-    line_force: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    line_torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    line_power: float = 0.0
-    layer_force: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    layer_torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    layer_power: float = 0.0
-
-
 def _cross_with_axis(r: np.ndarray, comp: int, g: np.ndarray) -> np.ndarray:
     """sum_p r_p x (e_comp g_p), r (n, 3), g (n,)."""
     t = np.zeros(3)
@@ -122,8 +107,10 @@ class ControlVolumeForces:
         self._acc = [self._new_acc(b) for b in self.bodies]
 
     @staticmethod
-    def _new_acc(body) -> _Accumulator:
-        acc = _Accumulator()
+    def _new_acc(body) -> ForceRecord:
+        """A zero record of ``body`` to accumulate a step's integrals in (its t and step are set when the
+        step closes)."""
+        acc = ForceRecord(body.name, 0.0, 0, np.zeros(3), np.zeros(3), 0.0)
         if body.strip_edges is not None:
             n = len(body.strip_edges) - 1
             acc.strips = np.zeros((n, 3))
