@@ -30,6 +30,7 @@ import ibm_common as common
 import translating_plate as tp
 from ibm_solver.assembly import build_grid
 from ibm_solver.casefile.loader import case_from_dict
+from ibm_solver.immersed.kernels import face_pressure_gradient
 
 LE_SOFTENING = 0.02   # chords: the model jump 1 / sqrt(distance from the leading edge + this)
 
@@ -37,16 +38,11 @@ LE_SOFTENING = 0.02   # chords: the model jump 1 / sqrt(distance from the leadin
 def pressure_gradient_force(state, forcing, grid) -> np.ndarray:
     """-sum over the sheet's forcing points of (dp/dx_c) dV for each component c (inertial, rho = 1)."""
     F = np.zeros(3)
-    p = state.p
     for c in range(3):
         pts = forcing.points[0][c]
         if pts is None or pts.size == 0:
             continue
-        ijk = pts.ijk[pts.forcing]
-        up = ijk.copy()
-        up[:, c] += 1
-        grad = (p[up[:, 0], up[:, 1], up[:, 2]] - p[ijk[:, 0], ijk[:, 1], ijk[:, 2]]) \
-            / grid.axes[c].face_spacing[ijk[:, c]]
+        grad = face_pressure_gradient(state.p, c, pts.ijk[pts.forcing], grid.axes[c].face_spacing)
         F[c] = -np.sum(grad * pts.volume[pts.forcing])
     return F
 
