@@ -31,12 +31,14 @@ def random_grid(shape, periodic, seed):
                   for n, p in zip(shape, periodic)))
 
 
-def mirrored_grid(shape, periodic_z, seed):
-    """x and y mirror-symmetric (the Poisson solver's even/odd transforms), z random."""
+def mirrored_grid(shape, periodic_z, seed, mirrored=(True, True, False)):
+    """The ``mirrored`` axes mirror-symmetric (the Poisson solver's even/odd transforms), the others
+    random (z periodic if ``periodic_z`` and not mirrored)."""
     rng = np.random.default_rng(seed)
-    x, y = mirrored_axis(rng, shape[0]), mirrored_axis(rng, shape[1])
-    z = Axis(np.concatenate(([0.0], np.cumsum(rng.uniform(0.3, 2.0, shape[2])))), periodic=periodic_z)
-    return Grid(x, y, z)
+    axes = [mirrored_axis(rng, n) if m else
+            Axis(np.concatenate(([0.0], np.cumsum(rng.uniform(0.3, 2.0, n)))), periodic=a == 2 and periodic_z)
+            for a, (n, m) in enumerate(zip(shape, mirrored))]
+    return Grid(*axes)
 
 
 def block(dec, global_array, orientation=0, halo=True):
@@ -160,14 +162,26 @@ def main():
     cases = [((10, 9, 8), p) for p in itertools.product((False, True), repeat=3)]
     cases += [((12, 10, 1), (False, True, True)), ((7, 16, 5), (True, False, True))]
     grids = [random_grid(shape, periodic, i) for i, (shape, periodic) in enumerate(cases)]
-    grids += [mirrored_grid((11, 10, 6), False, 50), mirrored_grid((8, 13, 5), True, 51)]
+    grids += [mirrored_grid((11, 10, 6), False, 50), mirrored_grid((8, 13, 5), True, 51),
+              mirrored_grid((9, 10, 12), False, 52, mirrored=(True, False, True)),
+              mirrored_grid((8, 7, 9), False, 53, mirrored=(False, True, True))]
     seed = 0
+    paths = set()
     for grid in grids:
         dec = MPIDecomposition(grid, COMM)
         for check in (check_transposes, check_halos, check_poisson, check_tridiagonal, check_gather_scatter):
             seed += 1
             check(dec, seed)
         check_reductions(dec)
+        paths.add(DirectPoissonSolver(dec).split_lines)
+    # the Poisson solve with y lines split over the ranks (z whole: p2 = 1) and with transposes (p2 > 1)
+    if COMM.Get_size() == 2:
+        assert paths == {True}, paths
+        for grid in grids[:3] + grids[-2:]:
+            dec = MPIDecomposition(grid, COMM, dims=(1, 2))
+            assert not DirectPoissonSolver(dec).split_lines
+            seed += 1
+            check_poisson(dec, seed)
     if COMM.Get_size() == 4:   # explicit dims: 4 x 1 slabs and 1 x 4
         for dims in ((4, 1), (1, 4)):
             dec = MPIDecomposition(random_grid((9, 8, 7), (True, False, True), 99), COMM, dims=dims)

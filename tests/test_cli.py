@@ -84,6 +84,9 @@ def test_bench_json_small():
     assert set(fractions) == set(out["bytes_moved_by_stage"])
     for name, f in fractions.items():
         assert f == pytest.approx(out["bytes_moved_by_stage"][name] / out["stages"][name] / out["stream_bandwidth_gb_s"])
+    # the stream bandwidth is measured on this machine (a main-memory triad: between 1 and 10^4 GB/s)
+    assert 1.0 < out["stream_bandwidth_gb_s"] < 1e4 and out["stream_bandwidth_source"].startswith("measured")
+    assert out["design_bandwidth_fraction"] == pytest.approx(out["achieved_bandwidth_gb_s"] / 30.0)
 
 
 def test_bench_poisson_json_small():

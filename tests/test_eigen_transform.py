@@ -68,6 +68,26 @@ def test_mirror_products_on_slices_and_blocks(n, monkeypatch):
     assert np.all(target[:, 0] == 0.0) and np.all(target[:, -1] == 0.0)
 
 
+@pytest.mark.parametrize("n", [6, 7])
+@pytest.mark.parametrize("kind", [DenseTransform, MirrorTransform])
+def test_right_products_on_row_slices_and_blocks(n, kind, monkeypatch):
+    """x W^T and x M^T on a row slice of a halo-layout array (rows of the fold blocks set small, so that
+    several blocks and a partial one run)."""
+    import ibm_solver.ns.eigen_transform as et
+    monkeypatch.setattr(et, "FOLD_COLUMNS", 3)
+    rng = np.random.default_rng(n)
+    transform = kind(mirrored_axis(rng, n))
+    w, m = matrices(transform)
+    field = rng.standard_normal((10, n + 2))
+    for backward, matrix in ((False, w), (True, m)):
+        out = np.full((10, n + 2), 9.0)
+        transform.right(backward, field[2:9, 1:-1], out[2:9, 1:-1], 1)
+        assert np.allclose(out[2:9, 1:-1], field[2:9, 1:-1] @ matrix.T, rtol=1e-13, atol=1e-13)
+        untouched = np.ones_like(out, dtype=bool)
+        untouched[2:9, 1:-1] = False
+        assert np.all(out[untouched] == 9.0)
+
+
 def test_mirror_detection():
     rng = np.random.default_rng(3)
     assert is_mirror_symmetric(Axis(np.array(tanh_nodes(180))))

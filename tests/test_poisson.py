@@ -134,13 +134,23 @@ def test_dense_products_match_matmul_and_restore_blas_threads():
         n = transform.n
         w = np.empty((n, n))
         transform.left(False, np.eye(n), w, 0)
-        x2, x3 = rng.standard_normal((n, 11)), rng.standard_normal((5, n, 4))
-        out2, out3 = np.zeros((n, 11)), np.zeros((5, n, 4))
+        x2, x3, xr = rng.standard_normal((n, 11)), rng.standard_normal((5, n, 4)), rng.standard_normal((7, n))
+        out2, out3, outr = np.zeros((n, 11)), np.zeros((5, n, 4)), np.zeros((7, n))
         with products as mm:
             if products.setters:
                 assert all(get() == 1 for _, get in products.setters)
             mm.left(transform, False, x2, out2)
             mm.stacked(transform, False, x3, out3)
+            mm.right(transform, False, xr, outr)
         assert np.allclose(out2, w @ x2, rtol=1e-14, atol=1e-13)
         assert np.allclose(out3, np.matmul(w, x3), rtol=1e-14, atol=1e-13)
+        assert np.allclose(outr, xr @ w.T, rtol=1e-14, atol=1e-13)
     assert [get() for _, get in products.setters] == before
+
+
+def test_openblas_kernels_are_named_for_every_loaded_openblas():
+    """numpy's OpenBLAS (this project's BLAS) reports the kernel family it runs, e.g. Haswell or SkylakeX."""
+    from ibm_solver.ns.blas_threads import openblas_kernels, openblas_thread_setters
+    kernels = openblas_kernels()
+    assert len(kernels) == len(openblas_thread_setters()) >= 1
+    assert all(isinstance(k, str) and k and k.isprintable() for k in kernels)

@@ -8,12 +8,13 @@ stage (the stepper's own timers, plus "other" for the rest), and bytes per cell 
 from getrusage minus the peak before the big problem was allocated, over the cell count).
 
 Also reported: the modelled main-memory traffic per cell and step (:func:`traffic_model`, stated in
-docs/performance.md) and the bandwidth it implies, as a fraction of the ~30 GB/s the 2-core development
-machine streams with 2 threads (``STREAM_BANDWIDTH_GB_S``; the figure of the project's design notes,
-restated in docs/performance.md).  ``--plate`` adds a thin plate oscillating across the
+docs/performance.md) and the bandwidth it implies, as a fraction of the machine's stream bandwidth, measured
+after the timed steps by :func:`measure_stream_bandwidth` (a triad on arrays far larger than the caches, with
+the bench's threads and ranks); ``design_bandwidth_fraction`` gives the same against the 30 GB/s of the
+project's design notes (``DESIGN_STREAM_BANDWIDTH_GB_S``).  ``--plate`` adds a thin plate oscillating across the
 box (Kim et al. 2001 forcing, ``[bodies]`` section) and reports the forcing share of the step.
-``bandwidth_fraction_by_stage``: each modelled stage's bytes over its time, as a fraction of the same
-bandwidth.  ``--poisson`` times the pressure-Poisson solve alone on the same grid (K solves after one untimed):
+``bandwidth_fraction_by_stage``: each modelled stage's bytes over its time, as a fraction of the measured
+stream bandwidth.  ``--poisson`` times the pressure-Poisson solve alone on the same grid (K solves after one untimed):
 ns per cell per solve and the relative residual of the last solve.
 """
 from __future__ import annotations
@@ -36,7 +37,9 @@ TARGET_NS_PER_CELL_STEP = 90.0      # the 3.0M-cell bench on the 2-core machine,
 TARGET_POISSON_NS_PER_CELL_SOLVE = 15.0   # at 4M cells
 TARGET_BYTES_PER_CELL = 400.0
 SHAPE_RATIOS = (1.25, 1.0, 0.8)  # nx : ny : nz
-STREAM_BANDWIDTH_GB_S = 30.0     # 2-core stream bandwidth measured on the development machine
+DESIGN_STREAM_BANDWIDTH_GB_S = 30.0   # 2-core stream bandwidth of the design notes' development machine
+STREAM_ARRAY_BYTES = 128 * 2 ** 20   # each of the triad's three arrays per rank: 4x a 32 MiB L3 cache
+STREAM_PASSES = 5
 TARGET_FORCING_SHARE = 0.2       # IBM share of the step with a moving body: well under this
 
 
@@ -124,6 +127,40 @@ def _build(case):
     return solver.grid, solver.stepper, solver.state
 
 
+def openblas_kernels() -> list[str]:
+    """The kernel family of each loaded OpenBLAS (the Poisson solver's dense products run on them)."""
+    from ..ns.blas_threads import openblas_kernels as kernels
+    return kernels()
+
+
+def _triad_kernel():
+    import numba as nb
+
+    @nb.njit(parallel=True, cache=True)
+    def triad(a, b, c, scale):
+        for i in nb.prange(a.size):
+            a[i] = b[i] + scale * c[i]
+    return triad
+
+
+def measure_stream_bandwidth(decomposition) -> float:
+    """The stream bandwidth (GB/s) of the machine as the bench uses it: the triad a = b + s c, over
+    STREAM_ARRAY_BYTES arrays per rank, on the bench's numba threads and on every rank at once; 32 bytes per
+    element (two reads, one write with write-allocate: the bytes :func:`traffic_model` counts).  Best of
+    STREAM_PASSES passes, each timed by its slowest rank."""
+    triad = _triad_kernel()
+    n = STREAM_ARRAY_BYTES // 8
+    a, b, c = np.zeros(n), np.ones(n), np.ones(n)
+    triad(a, b, c, 0.5)                              # compiles, touches every page
+    best = math.inf
+    for _ in range(STREAM_PASSES):
+        decomposition.barrier()
+        t0 = time.perf_counter()
+        triad(a, b, c, 0.5)
+        best = min(best, decomposition.allreduce_max(time.perf_counter() - t0))
+    return 32.0 * n * decomposition.size / best / 1e9
+
+
 def _peak_rss_bytes() -> int:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux: KiB
 
@@ -154,6 +191,7 @@ def run_benchmark(cells: int, steps: int, plate: bool = False) -> dict:
     dec.barrier()
     wall = dec.allreduce_max(time.perf_counter() - t0)   # the slowest rank's time
     peak = _peak_rss_bytes()
+    stream = measure_stream_bandwidth(dec)   # after the peak memory is read: its arrays are not the problem's
     n = grid.cells
     per = 1e9 / (n * steps)
     stages = {name: s * per for name, s in stepper.stage_seconds.items()}
@@ -177,15 +215,19 @@ def run_benchmark(cells: int, steps: int, plate: bool = False) -> dict:
         "bytes_moved_per_cell_step": bytes_moved,
         "bytes_moved_by_stage": traffic,
         "achieved_bandwidth_gb_s": achieved,
-        "stream_bandwidth_gb_s": STREAM_BANDWIDTH_GB_S,
-        "bandwidth_fraction": achieved / STREAM_BANDWIDTH_GB_S,
-        "bandwidth_fraction_by_stage": {name: traffic[name] / stages[name] / STREAM_BANDWIDTH_GB_S
+        "stream_bandwidth_gb_s": stream,
+        "stream_bandwidth_source": "measured: measure_stream_bandwidth (triad, 3 x 128 MiB per rank)",
+        "bandwidth_fraction": achieved / stream,
+        "bandwidth_fraction_by_stage": {name: traffic[name] / stages[name] / stream
                                         for name in traffic if stages.get(name, 0.0) > 0.0},
+        "design_stream_bandwidth_gb_s": DESIGN_STREAM_BANDWIDTH_GB_S,
+        "design_bandwidth_fraction": achieved / DESIGN_STREAM_BANDWIDTH_GB_S,
         "memory_traffic_model": "docs/performance.md; commands/bench.py traffic_model()",
         "plate": plate,
         "forcing_share": stages.get("forcing", 0.0) / ns,
         "load_average": [load_before, os.getloadavg()[0]],
         "ranks": dec.size, "dims": list(getattr(dec, "dims", (1, 1))),
+        "openblas_kernels": openblas_kernels(),
     }
     if plate:
         result["targets"]["forcing_share"] = TARGET_FORCING_SHARE
@@ -227,7 +269,7 @@ def run_poisson_benchmark(cells: int, solves: int) -> dict:
             "poisson_ns_per_cell_solve": wall * 1e9 / (grid.cells * solves),
             "setup_s": setup_s, "relative_residual": float(np.max(np.abs(residual)) / np.max(np.abs(centred))),
             "numba_threads": numba.get_num_threads(), "load_average": [load_before, os.getloadavg()[0]],
-            "transforms": dict(solver.transforms)}
+            "transforms": dict(solver.transforms), "openblas_kernels": openblas_kernels()}
 
 
 def format_poisson_report(r: dict) -> str:
@@ -235,6 +277,7 @@ def format_poisson_report(r: dict) -> str:
             f"{r['poisson_ns_per_cell_solve']:.1f} ns/cell/solve over {r['solves']} solves "
             f"(target <= {TARGET_POISSON_NS_PER_CELL_SOLVE:g} at 4M cells), relative residual "
             f"{r['relative_residual']:.1e}, transforms x {r['transforms']['x']}, y {r['transforms']['y']}, "
+            f"OpenBLAS kernels {', '.join(sorted(set(r['openblas_kernels']))) or 'none found'}, "
             f"load average {r['load_average'][0]:.2f} / {r['load_average'][1]:.2f}")
 
 
@@ -252,12 +295,15 @@ def format_report(r: dict) -> str:
     lines.append(f"poisson    {r['poisson_ns_per_cell_solve']:8.1f} ns/cell/solve (target <= {TARGET_POISSON_NS_PER_CELL_SOLVE:g})")
     lines.append(f"memory     {r['bytes_per_cell']:8.1f} bytes/cell at peak (target <= {TARGET_BYTES_PER_CELL:g})")
     lines.append(f"traffic    {r['bytes_moved_per_cell_step']:8.0f} bytes/cell/step modelled: "
-                 f"{r['achieved_bandwidth_gb_s']:.1f} GB/s, {100 * r['bandwidth_fraction']:.0f}% of "
-                 f"{r['stream_bandwidth_gb_s']:g} GB/s")
+                 f"{r['achieved_bandwidth_gb_s']:.1f} GB/s, {100 * r['bandwidth_fraction']:.0f}% of the "
+                 f"{r['stream_bandwidth_gb_s']:.1f} GB/s measured stream bandwidth "
+                 f"({100 * r['design_bandwidth_fraction']:.0f}% of the design notes' "
+                 f"{r['design_stream_bandwidth_gb_s']:g} GB/s)")
     if r["plate"]:
         lines.append(f"forcing    {100 * r['forcing_share']:8.1f} % of the step (target < "
                      f"{100 * TARGET_FORCING_SHARE:g} %)")
-    lines.append(f"load average {r['load_average'][0]:.2f} before, {r['load_average'][1]:.2f} after")
+    lines.append(f"load average {r['load_average'][0]:.2f} before, {r['load_average'][1]:.2f} after; "
+                 f"OpenBLAS kernels {', '.join(sorted(set(r['openblas_kernels']))) or 'none found'}")
     lines.append(f"max|div| {r['max_divergence']:.2e}")
     return "\n".join(lines)
 

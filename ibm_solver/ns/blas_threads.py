@@ -13,20 +13,41 @@ import ctypes
 from functools import lru_cache
 
 
-def openblas_thread_setters() -> list:
-    """(set, get) ctypes functions of every OpenBLAS loaded in this process (numpy's, scipy's)."""
-    found = []
+def _openblas_libraries() -> list:
+    """ctypes handles of every OpenBLAS shared library loaded in this process (numpy's, scipy's)."""
     try:
         with open("/proc/self/maps") as maps:
             names = {line.split()[-1] for line in maps if "/" in line}
-        paths = sorted(p for p in names if "openblas" in p.rsplit("/", 1)[-1].lower() and ".so" in p)
     except OSError:
-        return found
-    for path in paths:
+        return []
+    libraries = []
+    for path in sorted(p for p in names if "openblas" in p.rsplit("/", 1)[-1].lower() and ".so" in p):
         try:
-            lib = ctypes.CDLL(path)
+            libraries.append(ctypes.CDLL(path))
         except OSError:
             continue
+    return libraries
+
+
+def openblas_kernels() -> list[str]:
+    """The kernel family each loaded OpenBLAS chose when it loaded (``openblas_get_corename``: e.g.
+    "Haswell" for AVX2, "SkylakeX" for AVX-512; ``OPENBLAS_CORETYPE`` overrides its choice)."""
+    names = []
+    for lib in _openblas_libraries():
+        for prefix in ("scipy_openblas", "openblas"):
+            getter = (getattr(lib, f"{prefix}_get_corename64_", None)
+                      or getattr(lib, f"{prefix}_get_corename", None))
+            if getter is not None:
+                getter.restype = ctypes.c_char_p
+                names.append(getter().decode())
+                break
+    return names
+
+
+def openblas_thread_setters() -> list:
+    """(set, get) ctypes functions of every OpenBLAS loaded in this process (numpy's, scipy's)."""
+    found = []
+    for lib in _openblas_libraries():
         for prefix in ("scipy_openblas", "openblas"):
             for suffix in ("64_", ""):
                 setter = getattr(lib, f"{prefix}_set_num_threads{suffix}", None)

@@ -134,6 +134,10 @@ class DenseTransform:
         """out[i] (n, m) = W x[i] or M x[i] for x (s, n, m)."""
         np.matmul(self._backward if backward else self._forward, x, out=out)
 
+    def right(self, backward: bool, x: np.ndarray, out: np.ndarray, slot: int) -> None:
+        """out (m, n) = x W^T or x M^T for x (m, n): every row transformed (any row slice)."""
+        np.matmul(x, (self._backward if backward else self._forward).T, out=out)
+
 
 class MirrorTransform:
     """``W`` and ``M`` of a mirror-symmetric axis (:func:`is_mirror_symmetric`) as even and odd blocks.
@@ -195,8 +199,8 @@ class MirrorTransform:
         return self._scratch[key]
 
     def _fold(self, x, even, odd):
-        """even[:, :h] = x_i + x_{n-1-i}, odd = x_i - x_{n-1-i} (and even[:, h] = x_h) along the middle
-        axis of (s, n, m) blocks (n >= 4, so n - h - 1 >= 1)."""
+        """even[:, :h] = x_i + x_{n-1-i}, odd = x_i - x_{n-1-i} (and even[:, h] = x_h) along axis 1: the
+        middle axis of (s, n, m) blocks, the last of (m, n) ones (n >= 4, so n - h - 1 >= 1)."""
         n, h = self.n, self.h
         low, high = x[:, :h], x[:, n - 1:n - h - 1:-1]
         np.add(low, high, out=even[:, :h])
@@ -205,7 +209,8 @@ class MirrorTransform:
             np.copyto(even[:, h], x[:, h])
 
     def _unfold(self, even, odd, out):
-        """out_i = a_i + b_i, out_{n-1-i} = a_i - b_i (and out_h = a_h) from a = even, b = odd."""
+        """out_i = a_i + b_i, out_{n-1-i} = a_i - b_i (and out_h = a_h) from a = even, b = odd, along axis 1
+        as in :meth:`_fold`."""
         n, h = self.n, self.h
         a = even[:, :h]
         np.add(a, odd, out=out[:, :h])
@@ -241,6 +246,26 @@ class MirrorTransform:
     def stacked(self, backward: bool, x: np.ndarray, out: np.ndarray, slot: int) -> None:
         """out[i] (n, m) = W x[i] or M x[i] for x (s, n, m), FOLD_SLABS slabs at a time."""
         self._blocked(backward, x, out, slot, min(x.shape[0], FOLD_SLABS), x.shape[2])
+
+    def right(self, backward: bool, x: np.ndarray, out: np.ndarray, slot: int) -> None:
+        """out (m, n) = x W^T or x M^T for x (m, n): every row transformed, FOLD_COLUMNS rows at a time
+        (folded and unfolded along the rows' last axis)."""
+        m = x.shape[0]
+        h, ne = self.h, self.ne
+        rows = min(m, FOLD_COLUMNS)
+        even_buf, odd_buf = self._blocks(slot, (rows, ne), (rows, h))
+        for r0 in range(0, m, rows):
+            r1 = min(m, r0 + rows)
+            even, odd = even_buf[:r1 - r0], odd_buf[:r1 - r0]
+            block_in, block_out = x[r0:r1], out[r0:r1]
+            if backward:
+                np.matmul(block_in[:, :ne], self._backward_even.T, out=even)
+                np.matmul(block_in[:, ne:], self._backward_odd.T, out=odd)
+                self._unfold(even, odd, block_out)
+            else:
+                self._fold(block_in, even, odd)
+                np.matmul(even, self._forward_even.T, out=block_out[:, :ne])
+                np.matmul(odd, self._forward_odd.T, out=block_out[:, ne:])
 
 
 def axis_transform(axis: Axis, mirror: bool = True) -> DenseTransform | MirrorTransform:

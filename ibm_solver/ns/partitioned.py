@@ -56,8 +56,6 @@ def solve_split_lines(comm, axis: int, lower: np.ndarray, diag: np.ndarray, uppe
     added to on rows first..last and interior lines (``rhs`` then holds the solution there too).
     scratch: a dict this function keeps its buffers in between calls (per decomposition).
     """
-    from .parallel import split   # (start, count) of chunk c: the decomposition's own block split
-
     if axis not in (1, 2):
         raise ValueError(f"split lines run along axis 1 or 2, not {axis}")
     if add_to is not None and (add_to.shape != rhs.shape or add_to is rhs):
@@ -68,9 +66,6 @@ def solve_split_lines(comm, axis: int, lower: np.ndarray, diag: np.ndarray, uppe
         if not np.any(fixed[1:-1, 1:-1, 1:-1]):
             fixed = None
     lanes = _lane_shape(rhs.shape, axis)
-    count = lanes[0] * lanes[1]
-    parts, me = comm.Get_size(), comm.Get_rank()
-    chunks = [split(count, parts, c) for c in range(parts)]
     ends = _buffer(scratch, ("ends", axis), (6,) + lanes)
     if active:
         tridiagonal.solve_along_axis(axis, lower, diag, upper, rhs, first, last, False, fixed=fixed, work=work)
@@ -87,27 +82,44 @@ def solve_split_lines(comm, axis: int, lower: np.ndarray, diag: np.ndarray, uppe
             ends[n] = _row_plane(field, axis, row)
     else:
         ends[...] = 0.0
-    flat = ends.reshape(6, count)
-    send = _buffer(scratch, ("send", axis), (6 * count,))
-    for start, n in chunks:
-        send[6 * start:6 * (start + n)] = flat[:, start:start + n].reshape(-1)
-    mine = chunks[me][1]
-    gathered = _buffer(scratch, ("gathered", axis), (parts, 6, mine))
-    comm.Alltoallv([send, [6 * n for _, n in chunks], [6 * st for st, _ in chunks], _double()],
-                   [gathered, [6 * mine] * parts, [6 * mine * r for r in range(parts)], _double()])
-    solved = _buffer(scratch, ("solved", axis), (parts, 2, mine))
-    _neighbour_values(gathered, periodic, solved)
-    back = _buffer(scratch, ("back", axis), (2 * count,))
-    comm.Alltoallv([solved, [2 * mine] * parts, [2 * mine * r for r in range(parts)], _double()],
-                   [back, [2 * n for _, n in chunks], [2 * st for st, _ in chunks], _double()])
-    neighbours = _buffer(scratch, ("neighbours", axis), (2, count))
-    for start, n in chunks:
-        neighbours[:, start:start + n] = back[2 * start:2 * (start + n)].reshape(2, n)
-    below, above = neighbours[0].reshape(lanes), neighbours[1].reshape(lanes)
+    below, above = exchange_ends(comm, ends, periodic, scratch, axis)
     if not active:
         return
     target = rhs if add_to is None else add_to
     _combine(rhs, axis, first, last, below, above, g, h, g.ndim == 1, target, add_to is not None)
+
+
+def exchange_ends(comm, ends, periodic, scratch, key):
+    """The neighbouring values of every line of this rank's block, from its endpoint values.
+
+    ends: (6,) + lanes, per line (y_f, y_l, g_f, g_l, h_f, h_l) of the module docstring (zeros on a rank
+    without active rows).  The lines are dealt out in near-equal chunks over the ranks of ``comm``; each
+    rank solves the 2P-unknown systems of its chunk (``Alltoallv`` there and back).  Returns (below,
+    above), each of shape lanes: x[first - 1] and x[last + 1] of every line (views of scratch buffers
+    under ``key``)."""
+    from .parallel import split   # (start, count) of chunk c: the decomposition's own block split
+
+    lanes = ends.shape[1:]
+    count = int(np.prod(lanes))
+    parts, me = comm.Get_size(), comm.Get_rank()
+    chunks = [split(count, parts, c) for c in range(parts)]
+    flat = ends.reshape(6, count)
+    send = _buffer(scratch, ("send", key), (6 * count,))
+    for start, n in chunks:
+        send[6 * start:6 * (start + n)] = flat[:, start:start + n].reshape(-1)
+    mine = chunks[me][1]
+    gathered = _buffer(scratch, ("gathered", key), (parts, 6, mine))
+    comm.Alltoallv([send, [6 * n for _, n in chunks], [6 * st for st, _ in chunks], _double()],
+                   [gathered, [6 * mine] * parts, [6 * mine * r for r in range(parts)], _double()])
+    solved = _buffer(scratch, ("solved", key), (parts, 2, mine))
+    _neighbour_values(gathered, periodic, solved)
+    back = _buffer(scratch, ("back", key), (2 * count,))
+    comm.Alltoallv([solved, [2 * mine] * parts, [2 * mine * r for r in range(parts)], _double()],
+                   [back, [2 * n for _, n in chunks], [2 * st for st, _ in chunks], _double()])
+    neighbours = _buffer(scratch, ("neighbours", key), (2, count))
+    for start, n in chunks:
+        neighbours[:, start:start + n] = back[2 * start:2 * (start + n)].reshape(2, n)
+    return neighbours[0].reshape(lanes), neighbours[1].reshape(lanes)
 
 
 def _lane_shape(shape, axis):
@@ -246,3 +258,97 @@ def _combine(x, axis, first, last, below, above, g, h, shared, target, accumulat
                 x[i, j, k] = value
                 if accumulate:
                     target[i, j, k] += value
+
+
+def solve_split_shifted_lines(comm, c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarray, lower: np.ndarray,
+                              diag: np.ndarray, upper: np.ndarray, couple_low: bool, couple_high: bool,
+                              periodic: bool, decouple_first_line: bool, scratch: dict) -> None:
+    """Solve in place the lines along the middle axis of the interior array ``c`` (s, m, t) whose rows are
+    split over the ranks of ``comm`` (comm rank = block index): for every line (i, k),
+    ``(A + (lam_a[i] + lam_b[k]) I) x = c[i, :, k]`` with A the tridiagonal rows lower/diag/upper (length
+    m, this block's rows of the global operator; lower[0] and upper[m - 1] couple to the blocks below and
+    above where couple_low / couple_high).  The pressure-Poisson solve's split lines
+    (:class:`ibm_solver.ns.poisson.DirectPoissonSolver`), one per pair of modes of the two transformed axes.
+
+    Every line's block has its own factors (its shift), so the block solve (y), g and h of the module
+    docstring come from one elimination per line; the block keeps y in ``c`` and recomputes g and h after
+    the exchange (no field-sized scratch).  decouple_first_line: line (0, 0) is singular (both shifts 0):
+    its couplings are set to zero here, so its values come back as the block solve alone, which the
+    caller replaces.  Every block must hold at least one row.
+    """
+    s, m, t = c.shape
+    ends = _buffer(scratch, ("ends", "shifted"), (6, s, t))
+    _shifted_block_solve(c, lam_a, lam_b, lower, diag, upper, couple_low, couple_high, ends)
+    if decouple_first_line:
+        ends[2:, 0, 0] = 0.0
+    below, above = exchange_ends(comm, ends, periodic, scratch, "shifted")
+    _shifted_block_combine(c, lam_a, lam_b, lower, diag, upper, couple_low, couple_high, below, above)
+
+
+@nb.njit(**_JIT)
+def _shifted_factors(i, lam_a, lam_b, lower, diag, upper, couple_low, cp, g, c, solve):
+    """Forward elimination of the m rows of every line (i, k): cp[j, k] the eliminated upper coefficients,
+    g the forward pass of the right-hand side -lower[0] e_0 (zero without couple_low) and, if ``solve``,
+    c[i] the forward pass of the line's own right-hand side."""
+    m, t = cp.shape
+    g0 = -lower[0] if couple_low else 0.0
+    for k in range(t):
+        r = 1.0 / (diag[0] + lam_a[i] + lam_b[k])
+        cp[0, k] = upper[0] * r
+        g[0, k] = g0 * r
+        if solve:
+            c[i, 0, k] *= r
+    for j in range(1, m):
+        lj, dj, uj = lower[j], diag[j] + lam_a[i], upper[j]
+        for k in range(t):
+            r = 1.0 / (dj + lam_b[k] - lj * cp[j - 1, k])
+            cp[j, k] = uj * r
+            g[j, k] = -lj * g[j - 1, k] * r
+            if solve:
+                c[i, j, k] = (c[i, j, k] - lj * c[i, j - 1, k]) * r
+
+
+@nb.njit(parallel=True, **_JIT)
+def _shifted_block_solve(c, lam_a, lam_b, lower, diag, upper, couple_low, couple_high, ends):
+    """c[i, :, k] <- the block solve y of every line; ends[:, i, k] = (y_f, y_l, g_f, g_l, h_f, h_l).
+    h is -upper[m-1] e_{m-1} eliminated: -cp[m-1] in the last row, then h_j = -cp[j] h_{j+1}."""
+    s, m, t = c.shape
+    for i in nb.prange(s):
+        cp = np.empty((m, t))
+        g = np.empty((m, t))
+        h = np.empty(t)
+        _shifted_factors(i, lam_a, lam_b, lower, diag, upper, couple_low, cp, g, c, True)
+        for k in range(t):
+            h[k] = -cp[m - 1, k] if couple_high else 0.0
+            ends[1, i, k] = c[i, m - 1, k]
+            ends[3, i, k] = g[m - 1, k]
+            ends[5, i, k] = h[k]
+        for j in range(m - 2, -1, -1):
+            for k in range(t):
+                c[i, j, k] -= cp[j, k] * c[i, j + 1, k]
+                g[j, k] -= cp[j, k] * g[j + 1, k]
+                h[k] = -cp[j, k] * h[k]
+        for k in range(t):
+            ends[0, i, k] = c[i, 0, k]
+            ends[2, i, k] = g[0, k]
+            ends[4, i, k] = h[k]
+
+
+@nb.njit(parallel=True, **_JIT)
+def _shifted_block_combine(c, lam_a, lam_b, lower, diag, upper, couple_low, couple_high, below, above):
+    """c[i, :, k] += below[i, k] g + above[i, k] h for every line, g and h recomputed from the same
+    elimination as :func:`_shifted_block_solve` (the same digits)."""
+    s, m, t = c.shape
+    for i in nb.prange(s):
+        cp = np.empty((m, t))
+        g = np.empty((m, t))
+        h = np.empty(t)
+        _shifted_factors(i, lam_a, lam_b, lower, diag, upper, couple_low, cp, g, c, False)
+        for k in range(t):
+            h[k] = -cp[m - 1, k] if couple_high else 0.0
+            c[i, m - 1, k] += below[i, k] * g[m - 1, k] + above[i, k] * h[k]
+        for j in range(m - 2, -1, -1):
+            for k in range(t):
+                g[j, k] -= cp[j, k] * g[j + 1, k]
+                h[k] = -cp[j, k] * h[k]
+                c[i, j, k] += below[i, k] * g[j, k] + above[i, k] * h[k]

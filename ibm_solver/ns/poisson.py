@@ -36,9 +36,10 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.linalg
 
-from .blas_threads import openblas_thread_setters as _openblas_thread_setters
+from .blas_threads import openblas_kernels, openblas_thread_setters as _openblas_thread_setters
 from .eigen_transform import axis_operator, axis_pseudo_inverse, axis_transform
 from .grid import Grid
+from .partitioned import solve_split_shifted_lines
 from .tridiagonal import solve_shifted_lines
 
 logger = logging.getLogger(__name__)
@@ -70,7 +71,8 @@ class DenseProducts:
     """Transforms along one axis split over ``threads`` Python threads, OpenBLAS at one thread each.
 
     ``left(t, backward, x, out)``: x, out 2D (n, m), the transform ``t``
-    (:mod:`ibm_solver.ns.eigen_transform`) along the rows, split by columns.  ``stacked(t, backward, x,
+    (:mod:`ibm_solver.ns.eigen_transform`) along the rows, split by columns.  ``right(t, backward, x,
+    out)``: x, out 2D (m, n), along the columns, split by rows.  ``stacked(t, backward, x,
     out)``: x, out 3D (s, n, m), along the middle axis, split over the slabs.  Use as a context manager
     around a sequence of products so that OpenBLAS is set to one thread once and restored after.
     """
@@ -108,6 +110,12 @@ class DenseProducts:
         self._run([lambda a=a, b=b, slot=slot: transform.left(backward, x[:, a:b], out[:, a:b], slot)
                    for slot, (a, b) in enumerate(zip(cuts[:-1], cuts[1:])) if b > a])
 
+    def right(self, transform, backward, x, out):
+        m = x.shape[0]
+        cuts = [m * t // self.threads for t in range(self.threads + 1)]
+        self._run([lambda a=a, b=b, slot=slot: transform.right(backward, x[a:b], out[a:b], slot)
+                   for slot, (a, b) in enumerate(zip(cuts[:-1], cuts[1:])) if b > a])
+
     def stacked(self, transform, backward, x, out):
         s = x.shape[0]
         cuts = [s * t // self.threads for t in range(self.threads + 1)]
@@ -134,6 +142,10 @@ class DirectPoissonSolver:
         self.grid = grid
         self.distributed = decomposition.size > 1
         nx, ny, nz = grid.shape
+        self.split_lines = self.distributed and decomposition.dims[1] == 1
+        if self.split_lines:
+            self._init_split_lines(mirror)
+            return
         if not self.distributed or decomposition.is_root:
             operators = (axis_transform(grid.x, mirror), axis_transform(grid.y, mirror),
                          axis_pseudo_inverse(grid.z))
@@ -146,8 +158,8 @@ class DirectPoissonSolver:
         #: the kind of each transformed axis's products: "mirror" (even/odd blocks) or "dense"
         self.transforms = {"x": self.transform_x.kind, "y": self.transform_y.kind}
         if not self.distributed or decomposition.is_root:
-            logger.info("Poisson solver: x transform %s, y transform %s, tridiagonal lines along z",
-                        self.transforms["x"], self.transforms["y"])
+            logger.info("Poisson solver: x transform %s, y transform %s, tridiagonal lines along z; %s",
+                        self.transforms["x"], self.transforms["y"], _kernels_note())
         self.z_lower, self.z_diag, self.z_upper = axis_operator(grid.z)
         self.z_periodic = grid.z.periodic
         if self.distributed:
@@ -177,6 +189,60 @@ class DirectPoissonSolver:
         self._mean_scale = math.sqrt(grid.x.length * grid.y.length) / (
             grid.x.length * grid.y.length * grid.z.length)
 
+    def _init_split_lines(self, mirror):
+        """Set-up of the distributed solve without transposes (z whole in the home block): x and z
+        transformed in place, the y lines split over the ranks (partition method)."""
+        dec, grid = self.decomposition, self.grid
+        nx, ny, nz = grid.shape
+        if dec.is_root:
+            operators = (axis_transform(grid.x, mirror), axis_transform(grid.z, mirror),
+                         axis_pseudo_inverse(grid.y))
+        else:
+            operators = None
+        self.transform_x, self.transform_z, y_pseudo_inverse = dec.comm.bcast(operators, root=0)
+        self.lam_x, self.lam_z = self.transform_x.lam, self.transform_z.lam
+        self.transforms = {"x": self.transform_x.kind, "z": self.transform_z.kind}
+        if dec.is_root:
+            logger.info("Poisson solver: x transform %s, z transform %s, tridiagonal lines along y split over "
+                        "%d ranks (partition method); %s", self.transforms["x"], self.transforms["z"], dec.size,
+                        _kernels_note())
+        self.shape = tuple(dec.local_shape)
+        y0, nyl = dec.offsets[1], self.shape[1]
+        lower, diag, upper = axis_operator(grid.y)
+        rows = slice(y0, y0 + nyl)
+        self._y_rows = tuple(np.ascontiguousarray(a[rows]) for a in (lower, diag, upper))
+        self._couple_low = grid.y.periodic or y0 > 0
+        self._couple_high = grid.y.periodic or y0 + nyl < ny
+        # the singular line (x mode 0, z mode 0): gathered whole, solved with the y pseudo-inverse
+        self._y_pseudo_inverse_rows = np.ascontiguousarray(y_pseudo_inverse[rows])
+        self._null_counts = [dec.pencil_ranges(0, (c1, 0))[1][1] for c1 in range(dec.dims[0])]
+        self._null_offsets = [int(v) for v in np.cumsum([0] + self._null_counts[:-1])]
+        self._null_local = np.empty(nyl)
+        self._null_line = np.empty(ny)
+        self._x_home = [np.empty(self.shape) for _ in range(2)]
+        self._partition_scratch = {}
+        self.products = DenseProducts(nb.get_num_threads())
+
+    def _solve_split_lines(self, rhs, out):
+        dec = self.decomposition
+        nx, _, nz = self.shape
+        t0, u0 = self._x_home
+        source = _contiguous(rhs, t0)
+        with self.products as mm:
+            mm.left(self.transform_x, False, source.reshape(nx, -1), u0.reshape(nx, -1))
+            mm.right(self.transform_z, False, u0.reshape(-1, nz), t0.reshape(-1, nz))
+            np.copyto(self._null_local, t0[0, :, 0])
+            lower, diag, upper = self._y_rows
+            solve_split_shifted_lines(dec.row_comm, t0, self.lam_x, self.lam_z, lower, diag, upper,
+                                      self._couple_low, self._couple_high, self.grid.y.periodic, True,
+                                      self._partition_scratch)
+            dec.row_comm.Allgatherv(self._null_local,
+                                    [self._null_line, self._null_counts, self._null_offsets, _mpi_double()])
+            np.matmul(self._y_pseudo_inverse_rows, self._null_line, out=t0[0, :, 0])
+            mm.right(self.transform_z, True, t0.reshape(-1, nz), u0.reshape(-1, nz))
+            mm.left(self.transform_x, True, u0.reshape(nx, -1), t0.reshape(nx, -1))
+        np.copyto(out[1:-1, 1:-1, 1:-1], t0)
+
     def _check(self, rhs, out):
         nx, ny, nz = self.shape
         if rhs.shape != self.shape or out.shape != (nx + 2, ny + 2, nz + 2):
@@ -198,6 +264,9 @@ class DirectPoissonSolver:
 
     def solve(self, rhs: np.ndarray, out: np.ndarray) -> None:
         self._check(rhs, out)
+        if self.split_lines:
+            self._solve_split_lines(rhs, out)
+            return
         if self.distributed:
             self._solve_distributed(rhs, out)
             return
@@ -231,6 +300,16 @@ class DirectPoissonSolver:
             dec.transpose(a1, 1, u0, 0)
             mm.left(self.transform_x, True, u0.reshape(nx, -1), t0.reshape(nx, -1))
         np.copyto(out[1:-1, 1:-1, 1:-1], t0)
+
+
+def _kernels_note() -> str:
+    """"OpenBLAS kernels <family>" of the loaded OpenBLAS (the dense products' speed depends on it)."""
+    return "OpenBLAS kernels " + (", ".join(sorted(set(openblas_kernels()))) or "none found")
+
+
+def _mpi_double():
+    from mpi4py import MPI
+    return MPI.DOUBLE
 
 
 def _contiguous(rhs, scratch):
