@@ -96,7 +96,8 @@ def test_bench_poisson_json_small():
     out = json.loads(r.stdout)
     assert abs(out["cells"] - 4000) < 400 and out["solves"] == 2
     assert out["poisson_ns_per_cell_solve"] > 0 and out["relative_residual"] < 1e-11
-    assert out["transforms"] == {"x": "mirror", "y": "mirror"}     # the bench's tanh axes are symmetric
+    # the bench's tanh axes are symmetric, and z (16 cells) is shorter than x (20): lines along x
+    assert out["transforms"] == {"y": "mirror", "z": "mirror"} and out["lines"] == "x"
 
 
 def test_bench_poisson_with_plate_exit_2():

@@ -104,8 +104,9 @@ def test_mirror_detection():
 @pytest.mark.parametrize("periodic_z", [False, True])
 def test_direct_solver_on_a_mirrored_grid_matches_dense_and_sparse(periodic_z):
     rng = np.random.default_rng(8)
+    # z longer than x: the dense solve also takes its lines along z (poisson.x_lines_cheaper)
     grid = Grid(mirrored_axis(rng, 12), mirrored_axis(rng, 9),
-                Axis(np.concatenate(([0.0], np.cumsum(rng.uniform(0.3, 2.0, 7)))), periodic=periodic_z))
+                Axis(np.concatenate(([0.0], np.cumsum(rng.uniform(0.3, 2.0, 13)))), periodic=periodic_z))
     solver = DirectPoissonSolver(SerialDecomposition(grid))
     assert isinstance(solver.transform_x, MirrorTransform) and isinstance(solver.transform_y, MirrorTransform)
     assert solver.transforms == {"x": "mirror", "y": "mirror"}

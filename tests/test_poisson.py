@@ -154,3 +154,38 @@ def test_openblas_kernels_are_named_for_every_loaded_openblas():
     kernels = openblas_kernels()
     assert len(kernels) == len(openblas_thread_setters()) >= 1
     assert all(isinstance(k, str) and k and k.isprintable() for k in kernels)
+
+
+@pytest.mark.parametrize("periodic", list(itertools.product([False, True], repeat=3)))
+def test_lines_along_x_where_the_z_transform_is_cheaper(periodic):
+    """nz < nx: the serial solver transforms y and z and solves lines along x; against the sparse solver,
+    with a non-contiguous rhs (a view into a halo array)."""
+    rng = np.random.default_rng(60 + sum(b << i for i, b in enumerate(periodic)))
+    grid = Grid(*(random_axis(rng, n, p) for n, p in zip((12, 7, 5), periodic)))
+    solver = DirectPoissonSolver(SerialDecomposition(grid))
+    assert solver.line_axis == "x" and set(solver.transforms) == {"y", "z"}
+    field = rng.standard_normal(grid.array_shape) + 0.3
+    rhs = field[1:-1, 1:-1, 1:-1]
+    out, reference = np.zeros(grid.array_shape), np.zeros(grid.array_shape)
+    solver.solve(rhs, out)
+    SparsePoissonSolver(SerialDecomposition(grid)).solve(np.array(rhs), reference)
+    assert np.max(np.abs(out - reference)) <= 1e-12 * np.max(np.abs(reference))
+    residual, mean = check_solution(grid, np.array(rhs), out[1:-1, 1:-1, 1:-1])
+    assert residual <= 1e-10 and mean <= 1e-12
+
+
+def test_line_axis_follows_the_transform_flops():
+    """x lines where the z transform costs fewer flops than the x one (a mirror-symmetric axis counts half)."""
+    from ibm_solver.commands.bench import tanh_nodes
+    from ibm_solver.ns.poisson import x_lines_cheaper
+    from ibm_solver.ns.grid import stretched_nodes
+    rng = np.random.default_rng(5)
+    mirrored = Axis(np.array(tanh_nodes(180)))            # cost 90
+    assert x_lines_cheaper(Grid(mirrored, random_axis(rng, 9, False), random_axis(rng, 89, False)))
+    assert not x_lines_cheaper(Grid(mirrored, random_axis(rng, 9, False), random_axis(rng, 91, False)))
+    assert not x_lines_cheaper(Grid(mirrored, random_axis(rng, 9, False), random_axis(rng, 91, False)), mirror=True)
+    assert x_lines_cheaper(Grid(mirrored, random_axis(rng, 9, False), random_axis(rng, 91, False)), mirror=False)
+    assert not x_lines_cheaper(Grid(random_axis(rng, 30, False), random_axis(rng, 9, False),
+                                    random_axis(rng, 1, False)))   # 2D
+    beetle_x = Axis(stretched_nodes((-25.0, 25.0), (-3.75, 3.75), 0.06, 1.15))   # coarse beetle: 181, mirror
+    assert not x_lines_cheaper(Grid(beetle_x, random_axis(rng, 88, False), random_axis(rng, 109, False)))

@@ -227,3 +227,33 @@ def test_shifted_lines_match_the_reference(periodic, n):
     assert worst < 1e-12
     with pytest.raises(ValueError):
         solve_shifted_lines(c, lam_a, lam_b, lower, diag, upper, periodic, tiles[:, :-1], tile)
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+@pytest.mark.parametrize("n", [2, 3, 14])
+def test_shifted_lines_along_the_first_axis_match_the_reference(periodic, n):
+    """Lines along the first axis of an (n, na, nb) array, diagonal shifted by lam_a[j] + lam_b[k] (the
+    Poisson solver's x lines); more j than chunks."""
+    from ibm_solver.ns.tridiagonal import shifted_axis0_scratch, solve_shifted_lines_axis0
+    rng = np.random.default_rng(40 + n + 100 * periodic)
+    na, nb = 7, 9
+    lower, diag, upper = _coefficients(rng, n)
+    lam_a, lam_b = rng.uniform(-0.3, 0.3, na), rng.uniform(-0.3, 0.3, nb)
+    c = rng.standard_normal((n, na, nb))
+    original = c.copy()
+    scratch = shifted_axis0_scratch(c.shape, 3)
+    solve_shifted_lines_axis0(c, lam_a, lam_b, lower, diag, upper, periodic, scratch)
+
+    def pad(a):
+        return np.concatenate(([0.0], a, [0.0]))
+
+    worst = 0.0
+    for j in range(na):
+        for k in range(nb):
+            shifted = diag + lam_a[j] + lam_b[k]
+            ref = _reference_line(pad(lower), pad(shifted), pad(upper), pad(original[:, j, k]), 1, n, periodic,
+                                  None)
+            worst = max(worst, np.max(np.abs(c[:, j, k] - ref)) / max(1.0, np.max(np.abs(ref))))
+    assert worst < 1e-12
+    with pytest.raises(ValueError):
+        solve_shifted_lines_axis0(c, lam_a, lam_b, lower, diag, upper, periodic, scratch[:, :-1])

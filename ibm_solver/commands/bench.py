@@ -269,14 +269,16 @@ def run_poisson_benchmark(cells: int, solves: int) -> dict:
             "poisson_ns_per_cell_solve": wall * 1e9 / (grid.cells * solves),
             "setup_s": setup_s, "relative_residual": float(np.max(np.abs(residual)) / np.max(np.abs(centred))),
             "numba_threads": numba.get_num_threads(), "load_average": [load_before, os.getloadavg()[0]],
-            "transforms": dict(solver.transforms), "openblas_kernels": openblas_kernels()}
+            "transforms": dict(solver.transforms), "lines": solver.line_axis,
+            "openblas_kernels": openblas_kernels()}
 
 
 def format_poisson_report(r: dict) -> str:
     return (f"grid {' x '.join(map(str, r['grid_shape']))} = {r['cells']} cells: "
             f"{r['poisson_ns_per_cell_solve']:.1f} ns/cell/solve over {r['solves']} solves "
             f"(target <= {TARGET_POISSON_NS_PER_CELL_SOLVE:g} at 4M cells), relative residual "
-            f"{r['relative_residual']:.1e}, transforms x {r['transforms']['x']}, y {r['transforms']['y']}, "
+            f"{r['relative_residual']:.1e}, transforms "
+            f"{', '.join(f'{axis} {kind}' for axis, kind in r['transforms'].items())}, lines along {r['lines']}, "
             f"OpenBLAS kernels {', '.join(sorted(set(r['openblas_kernels']))) or 'none found'}, "
             f"load average {r['load_average'][0]:.2f} / {r['load_average'][1]:.2f}")
 

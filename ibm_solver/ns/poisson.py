@@ -37,10 +37,10 @@ import scipy.sparse
 import scipy.sparse.linalg
 
 from .blas_threads import openblas_kernels, openblas_thread_setters as _openblas_thread_setters
-from .eigen_transform import axis_operator, axis_pseudo_inverse, axis_transform
+from .eigen_transform import axis_operator, axis_pseudo_inverse, axis_transform, is_mirror_symmetric
 from .grid import Grid
 from .partitioned import solve_split_shifted_lines
-from .tridiagonal import solve_shifted_lines
+from .tridiagonal import shifted_axis0_scratch, solve_shifted_lines, solve_shifted_lines_axis0
 
 logger = logging.getLogger(__name__)
 
@@ -146,6 +146,11 @@ class DirectPoissonSolver:
         if self.split_lines:
             self._init_split_lines(mirror)
             return
+        if not self.distributed and x_lines_cheaper(grid, mirror):
+            self._init_x_lines(mirror)
+            return
+        #: the axis of the tridiagonal lines ("x", "y" or "z"); the other two are transformed
+        self.line_axis = "z"
         if not self.distributed or decomposition.is_root:
             operators = (axis_transform(grid.x, mirror), axis_transform(grid.y, mirror),
                          axis_pseudo_inverse(grid.z))
@@ -184,10 +189,55 @@ class DirectPoissonSolver:
         nxl = self._c.shape[0]
         self._chunks = max(1, min(nxl, 4 * nb.get_num_threads()))
         self._tiles = np.empty((self._chunks, (3 * nz + 1) * _TILE))
-        # volume-weighted mean from the transformed null line: sum(dV rhs) = sqrt(Lx Ly) sum_k dz hat00
-        self._dz = np.ascontiguousarray(grid.z.cell_width[1:nz + 1])
-        self._mean_scale = math.sqrt(grid.x.length * grid.y.length) / (
-            grid.x.length * grid.y.length * grid.z.length)
+        self._set_mean_weights(2)
+
+    def _set_mean_weights(self, line_axis: int):
+        """Weights of the volume-weighted mean of the rhs from the transformed null line along ``line_axis``:
+        sum(dV rhs) = sqrt(La Lb) sum_i dc_i hat00_i over the line, La and Lb the transformed axes' lengths."""
+        axis = self.grid.axes[line_axis]
+        self._null_widths = np.ascontiguousarray(axis.cell_width[1:axis.n + 1])
+        lengths = [a.length for a in self.grid.axes]
+        self._mean_scale = math.sqrt(math.prod(lengths) / lengths[line_axis]) / math.prod(lengths)
+
+    def _log_mean(self, null_line, rhs):
+        if logger.isEnabledFor(logging.DEBUG):
+            mean = self._mean_scale * float(self._null_widths @ null_line)
+            logger.debug("Poisson rhs volume-weighted mean %.3e (%.3e of the local max|rhs|)", mean,
+                         abs(mean) / max(float(np.max(np.abs(rhs))), 1e-300))
+
+    def _init_x_lines(self, mirror):
+        """Serial set-up with the tridiagonal lines along x: y and z transformed (:func:`x_lines_cheaper`)."""
+        grid = self.grid
+        nx, ny, nz = grid.shape
+        self.line_axis = "x"
+        self.transform_y, self.transform_z = axis_transform(grid.y, mirror), axis_transform(grid.z, mirror)
+        self.lam_y, self.lam_z = self.transform_y.lam, self.transform_z.lam
+        self.x_pseudo_inverse = axis_pseudo_inverse(grid.x)
+        self.transforms = {"y": self.transform_y.kind, "z": self.transform_z.kind}
+        logger.info("Poisson solver: y transform %s, z transform %s, tridiagonal lines along x; %s",
+                    self.transforms["y"], self.transforms["z"], _kernels_note())
+        self._x_rows = axis_operator(grid.x)
+        self.shape = grid.shape
+        self._b, self._c = np.empty(self.shape), np.empty(self.shape)
+        self._null_line = np.empty(nx)
+        self.products = DenseProducts(nb.get_num_threads())
+        self._x_scratch = shifted_axis0_scratch(self.shape, max(1, min(ny, 4 * nb.get_num_threads())))
+        self._set_mean_weights(0)
+
+    def _solve_x_lines(self, rhs, out):
+        nz = self.shape[2]
+        b, c = self._b, self._c
+        source = _contiguous(rhs, c)
+        with self.products as mm:
+            mm.stacked(self.transform_y, False, source, b)
+            mm.right(self.transform_z, False, b.reshape(-1, nz), c.reshape(-1, nz))
+            np.copyto(self._null_line, c[:, 0, 0])
+            self._log_mean(self._null_line, rhs)
+            solve_shifted_lines_axis0(c, self.lam_y, self.lam_z, *self._x_rows, self.grid.x.periodic,
+                                      self._x_scratch)
+            np.matmul(self.x_pseudo_inverse, self._null_line, out=c[:, 0, 0])
+            mm.right(self.transform_z, True, c.reshape(-1, nz), b.reshape(-1, nz))
+            mm.stacked(self.transform_y, True, b, out[1:-1, 1:-1, 1:-1])
 
     def _init_split_lines(self, mirror):
         """Set-up of the distributed solve without transposes (z whole in the home block): x and z
@@ -202,6 +252,7 @@ class DirectPoissonSolver:
         self.transform_x, self.transform_z, y_pseudo_inverse = dec.comm.bcast(operators, root=0)
         self.lam_x, self.lam_z = self.transform_x.lam, self.transform_z.lam
         self.transforms = {"x": self.transform_x.kind, "z": self.transform_z.kind}
+        self.line_axis = "y"
         if dec.is_root:
             logger.info("Poisson solver: x transform %s, z transform %s, tridiagonal lines along y split over "
                         "%d ranks (partition method); %s", self.transforms["x"], self.transforms["z"], dec.size,
@@ -251,12 +302,8 @@ class DirectPoissonSolver:
     def _z_stage(self, c, rhs_for_log):
         """Tridiagonal solves of every (x-mode, y-mode) line of the z-pencil array c, in place."""
         if self._owns_null_line:
-            null_line = self._null_line
-            np.copyto(null_line, c[0, 0, :])
-            if logger.isEnabledFor(logging.DEBUG):
-                mean = self._mean_scale * float(self._dz @ null_line)
-                logger.debug("Poisson rhs volume-weighted mean %.3e (%.3e of the local max|rhs|)", mean,
-                             abs(mean) / max(float(np.max(np.abs(rhs_for_log))), 1e-300))
+            np.copyto(self._null_line, c[0, 0, :])
+            self._log_mean(self._null_line, rhs_for_log)
         solve_shifted_lines(c, self._lam_a, self._lam_b, self.z_lower, self.z_diag, self.z_upper,
                             self.z_periodic, self._tiles, _TILE)
         if self._owns_null_line:
@@ -266,6 +313,9 @@ class DirectPoissonSolver:
         self._check(rhs, out)
         if self.split_lines:
             self._solve_split_lines(rhs, out)
+            return
+        if self.line_axis == "x":
+            self._solve_x_lines(rhs, out)
             return
         if self.distributed:
             self._solve_distributed(rhs, out)
@@ -300,6 +350,18 @@ class DirectPoissonSolver:
             dec.transpose(a1, 1, u0, 0)
             mm.left(self.transform_x, True, u0.reshape(nx, -1), t0.reshape(nx, -1))
         np.copyto(out[1:-1, 1:-1, 1:-1], t0)
+
+
+def transform_cost(axis, mirror: bool) -> float:
+    """Flops per value of one eigen-transform along ``axis`` over 2: n dense, n / 2 as even and odd blocks."""
+    return axis.n / 2 if mirror and is_mirror_symmetric(axis) else float(axis.n)
+
+
+def x_lines_cheaper(grid: Grid, mirror: bool = True) -> bool:
+    """Whether the serial solve takes its tridiagonal lines along x (y and z transformed) rather than along z
+    (x and y transformed): where the z transform costs fewer flops than the x transform would (3D grids
+    only: a 2D grid keeps the x and y transforms)."""
+    return grid.z.n > 1 and transform_cost(grid.z, mirror) < transform_cost(grid.x, mirror)
 
 
 def _kernels_note() -> str:

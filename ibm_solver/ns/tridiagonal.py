@@ -174,6 +174,36 @@ def solve_shifted_lines(c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarray, low
     _shifted_lines(c.reshape(na * nbl, 1, n), nbl, lam_a, lam_b, line, tiles, tile)
 
 
+def shifted_axis0_scratch(shape: tuple[int, int, int], chunks: int) -> np.ndarray:
+    """Scratch for :func:`solve_shifted_lines_axis0` on an (n, na, nb) array: (chunks, (2 n + 1) nb)."""
+    n, _, nbl = shape
+    return np.empty((chunks, (2 * n + 1) * nbl))
+
+
+def solve_shifted_lines_axis0(c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarray, lower: np.ndarray,
+                              diag: np.ndarray, upper: np.ndarray, periodic: bool, scratch: np.ndarray) -> None:
+    """Solve in place, for every line (j, k) of ``c`` (C-contiguous float64, shape (n, na, nb), lines along
+    the first axis, no halo), the system
+
+        lower[i] x[i-1] + (diag[i] + lam_a[j] + lam_b[k]) x[i] + upper[i] x[i+1] = c[i, j, k],
+
+    i = 0..n-1 (periodic: wrapping, as in :func:`solve_along_axis`).  The lanes k of one j run together
+    (rows contiguous), each with its own factors; the chunks of ``scratch`` (:func:`shifted_axis0_scratch`)
+    take j = chunk, chunk + chunks, ...  A singular line (zero shift and singular rows) gives non-finite
+    values; the caller replaces it."""
+    if c.ndim != 3 or not c.flags.c_contiguous or c.dtype != np.float64:
+        raise ValueError("c must be a C-contiguous 3D float64 array")
+    n, na, nbl = c.shape
+    lower = _coefficients(lower, n, "lower")
+    diag = _coefficients(diag, n, "diag")
+    upper = _coefficients(upper, n, "upper")
+    lam_a, lam_b = _coefficients(lam_a, na, "lam_a"), _coefficients(lam_b, nbl, "lam_b")
+    if scratch.ndim != 2 or scratch.shape[1] < (2 * n + 1) * nbl or not scratch.flags.c_contiguous:
+        raise ValueError(f"scratch must be a C-contiguous (chunks, >= {(2 * n + 1) * nbl}) array")
+    line = (0, n - 2 if periodic else n - 1, n - 1, bool(periodic), lower, diag, upper)
+    _shifted_lines_axis0(c, lam_a, lam_b, line, scratch)
+
+
 # --------------------------------------------------------------------------- argument checks
 
 _NO_MASK = np.zeros((1, 1, 1), dtype=np.uint8)
@@ -576,3 +606,19 @@ def _shifted_lines(y, nbl, lam_a, lam_b, line, tiles, tile):
                 else:
                     _own_lines(values, 0, True, shift, cp, q, 0, count - 1, line, values, False)
                 _scatter(values, count, 0, n - 1, y, p * nbl + q0, False)
+
+
+@nb.njit(parallel=True, **_JIT)
+def _shifted_lines_axis0(c, lam_a, lam_b, line, scratch):
+    """:func:`solve_shifted_lines_axis0`: per j, the nb lanes of c[:, j, :] with their own factors."""
+    n, na, nbl = c.shape
+    chunks = scratch.shape[0]
+    span = n * nbl
+    for chunk in nb.prange(chunks):
+        cp = scratch[chunk, 0:span].reshape((n, 1, nbl))
+        q = scratch[chunk, span:2 * span].reshape((n, 1, nbl))
+        shift = scratch[chunk, 2 * span:2 * span + nbl].reshape((1, 1, nbl))
+        for j in range(chunk, na, chunks):
+            for k in range(nbl):
+                shift[0, 0, k] = lam_a[j] + lam_b[k]
+            _own_lines(c, j, True, shift, cp, q, 0, nbl - 1, line, c, False)
