@@ -19,6 +19,7 @@ ns per cell per solve and the relative residual of the last solve.
 """
 from __future__ import annotations
 
+import gc
 import json
 import logging
 
@@ -39,7 +40,7 @@ TARGET_BYTES_PER_CELL = 400.0
 SHAPE_RATIOS = (1.25, 1.0, 0.8)  # nx : ny : nz
 DESIGN_STREAM_BANDWIDTH_GB_S = 30.0   # 2-core stream bandwidth of the design notes' development machine
 STREAM_ARRAY_BYTES = 128 * 2 ** 20   # each of the triad's three arrays per rank: 4x a 32 MiB L3 cache
-STREAM_PASSES = 5
+STREAM_PASSES = 10
 TARGET_FORCING_SHARE = 0.2       # IBM share of the step with a moving body: well under this
 
 
@@ -191,7 +192,6 @@ def run_benchmark(cells: int, steps: int, plate: bool = False) -> dict:
     dec.barrier()
     wall = dec.allreduce_max(time.perf_counter() - t0)   # the slowest rank's time
     peak = _peak_rss_bytes()
-    stream = measure_stream_bandwidth(dec)   # after the peak memory is read: its arrays are not the problem's
     n = grid.cells
     per = 1e9 / (n * steps)
     stages = {name: s * per for name, s in stepper.stage_seconds.items()}
@@ -215,11 +215,6 @@ def run_benchmark(cells: int, steps: int, plate: bool = False) -> dict:
         "bytes_moved_per_cell_step": bytes_moved,
         "bytes_moved_by_stage": traffic,
         "achieved_bandwidth_gb_s": achieved,
-        "stream_bandwidth_gb_s": stream,
-        "stream_bandwidth_source": "measured: measure_stream_bandwidth (triad, 3 x 128 MiB per rank)",
-        "bandwidth_fraction": achieved / stream,
-        "bandwidth_fraction_by_stage": {name: traffic[name] / stages[name] / stream
-                                        for name in traffic if stages.get(name, 0.0) > 0.0},
         "design_stream_bandwidth_gb_s": DESIGN_STREAM_BANDWIDTH_GB_S,
         "design_bandwidth_fraction": achieved / DESIGN_STREAM_BANDWIDTH_GB_S,
         "memory_traffic_model": "docs/performance.md; commands/bench.py traffic_model()",
@@ -231,6 +226,17 @@ def run_benchmark(cells: int, steps: int, plate: bool = False) -> dict:
     }
     if plate:
         result["targets"]["forcing_share"] = TARGET_FORCING_SHARE
+    # the stream bandwidth after the problem is freed (its arrays then get the pages the problem had) and
+    # after the peak memory is read (the triad's arrays are not the problem's)
+    del stepper, state
+    gc.collect()
+    stream = measure_stream_bandwidth(dec)
+    result.update({
+        "stream_bandwidth_gb_s": stream,
+        "stream_bandwidth_source": "measured: measure_stream_bandwidth (triad, 3 x 128 MiB per rank)",
+        "bandwidth_fraction": achieved / stream,
+        "bandwidth_fraction_by_stage": {name: traffic[name] / stages[name] / stream
+                                        for name in traffic if stages.get(name, 0.0) > 0.0}})
     try:
         import numba
         result["numba_threads"] = numba.get_num_threads()
