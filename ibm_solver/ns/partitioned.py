@@ -308,18 +308,28 @@ def _shifted_factors(i, lam_a, lam_b, lower, diag, upper, couple_low, cp, g, c, 
                 c[i, j, k] = (c[i, j, k] - lj * c[i, j - 1, k]) * r
 
 
+@nb.njit(**_JIT)
+def _eliminated(i, lam_a, lam_b, lower, diag, upper, couple_low, couple_high, c, solve):
+    """(cp, g, h) of the lines (i, :): :func:`_shifted_factors` into new (m, t) arrays cp and g, and h (t,)
+    the last row of the coupling solution h, -upper[m-1] e_{m-1} eliminated (-cp[m-1]; zero without
+    couple_high).  The back substitution continues h_j = -cp[j] h_{j+1}."""
+    m, t = c.shape[1], c.shape[2]
+    cp = np.empty((m, t))
+    g = np.empty((m, t))
+    _shifted_factors(i, lam_a, lam_b, lower, diag, upper, couple_low, cp, g, c, solve)
+    h = np.empty(t)
+    for k in range(t):
+        h[k] = -cp[m - 1, k] if couple_high else 0.0
+    return cp, g, h
+
+
 @nb.njit(parallel=True, **_JIT)
 def _shifted_block_solve(c, lam_a, lam_b, lower, diag, upper, couple_low, couple_high, ends):
-    """c[i, :, k] <- the block solve y of every line; ends[:, i, k] = (y_f, y_l, g_f, g_l, h_f, h_l).
-    h is -upper[m-1] e_{m-1} eliminated: -cp[m-1] in the last row, then h_j = -cp[j] h_{j+1}."""
+    """c[i, :, k] <- the block solve y of every line; ends[:, i, k] = (y_f, y_l, g_f, g_l, h_f, h_l)."""
     s, m, t = c.shape
     for i in nb.prange(s):
-        cp = np.empty((m, t))
-        g = np.empty((m, t))
-        h = np.empty(t)
-        _shifted_factors(i, lam_a, lam_b, lower, diag, upper, couple_low, cp, g, c, True)
+        cp, g, h = _eliminated(i, lam_a, lam_b, lower, diag, upper, couple_low, couple_high, c, True)
         for k in range(t):
-            h[k] = -cp[m - 1, k] if couple_high else 0.0
             ends[1, i, k] = c[i, m - 1, k]
             ends[3, i, k] = g[m - 1, k]
             ends[5, i, k] = h[k]
@@ -340,12 +350,8 @@ def _shifted_block_combine(c, lam_a, lam_b, lower, diag, upper, couple_low, coup
     elimination as :func:`_shifted_block_solve` (the same digits)."""
     s, m, t = c.shape
     for i in nb.prange(s):
-        cp = np.empty((m, t))
-        g = np.empty((m, t))
-        h = np.empty(t)
-        _shifted_factors(i, lam_a, lam_b, lower, diag, upper, couple_low, cp, g, c, False)
+        cp, g, h = _eliminated(i, lam_a, lam_b, lower, diag, upper, couple_low, couple_high, c, False)
         for k in range(t):
-            h[k] = -cp[m - 1, k] if couple_high else 0.0
             c[i, m - 1, k] += below[i, k] * g[m - 1, k] + above[i, k] * h[k]
         for j in range(m - 2, -1, -1):
             for k in range(t):

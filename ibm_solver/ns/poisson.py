@@ -7,13 +7,14 @@ space is the constants.  Both solvers remove the volume-weighted mean of the rig
 return the solution with zero volume-weighted mean.
 
 * :class:`DirectPoissonSolver`: matrix diagonalization (Lynch, Rice & Thomas 1964).  The 1D
-  operators of x and y are diagonalized (``A = D^-1/2 Q diag(lam) Q^T D^1/2`` with ``D = diag(dc)``;
-  ``Q`` from the symmetric ``D^1/2 A D^-1/2``; :mod:`ibm_solver.ns.eigen_transform`), x and y are
-  transformed by BLAS products (dense, or even and odd blocks of half the size on a mirror-symmetric axis),
-  and each (x-mode, y-mode) pair leaves a tridiagonal system along z, ``A_z + lam_x + lam_y``,
-  solved in tiles of lines by :func:`ibm_solver.ns.tridiagonal.solve_shifted_lines`.  The one
-  singular line (both modes constant) is solved with the precomputed pseudo-inverse of ``A_z``,
-  which also removes the mean and fixes the constant.
+  operators of two axes are diagonalized (``A = D^-1/2 Q diag(lam) Q^T D^1/2`` with ``D = diag(dc)``;
+  ``Q`` from the symmetric ``D^1/2 A D^-1/2``; :mod:`ibm_solver.ns.eigen_transform`) and those axes are
+  transformed by BLAS products (dense, or even and odd blocks of half the size on a mirror-symmetric axis);
+  each pair of modes leaves a tridiagonal system along the third axis, e.g. ``A_z + lam_x + lam_y``,
+  solved in tiles of lines (:mod:`ibm_solver.ns.tridiagonal`, or split over ranks:
+  :mod:`ibm_solver.ns.partitioned`).  The one singular line (both modes constant) is solved with the
+  precomputed pseudo-inverse of the line axis's operator, which also removes the mean and fixes the
+  constant.  Which axis carries the lines: see the class.
 * :class:`SparsePoissonSolver`: assembled with scipy.sparse, one row pinned, factorized once by
   SuperLU.  The reference and test oracle.
 
@@ -124,16 +125,22 @@ class DenseProducts:
 
 
 class DirectPoissonSolver:
-    """Exact solver by matrix diagonalization in x and y and tridiagonal solves along z.
+    """Exact solver by matrix diagonalization of two axes and tridiagonal solves along the third.
 
-    Precomputes at construction: the x and y transforms (:func:`~ibm_solver.ns.eigen_transform.axis_transform`:
-    even and odd blocks on a mirror-symmetric axis unless ``mirror`` is false, else dense), their
-    eigenvalues, the z rows and the z pseudo-inverse (computed on the root and broadcast, so every rank
-    uses the same eigenvectors); work arrays and tiles.  ``solve`` allocates no arrays after its first
-    call (the mirror transforms' fold blocks).
-    Distributed (``decomposition.size > 1``): rhs is the home x-pencil block; the x transform runs
-    there, the y transform in y-pencils and the z sweep in z-pencils (4 transposes per solve; 2 when
-    p2 = 1, where the z-pencil is the y-pencil).
+    Precomputes at construction: the transforms of the two transformed axes
+    (:func:`~ibm_solver.ns.eigen_transform.axis_transform`: even and odd blocks on a mirror-symmetric axis
+    unless ``mirror`` is false, else dense), their eigenvalues, the rows of the line axis and its
+    pseudo-inverse (for the singular line; computed on the root and broadcast, so every rank uses the same
+    eigenvectors); work arrays and tiles.  ``solve`` allocates no arrays after its first call (the mirror
+    transforms' fold blocks).  ``line_axis`` names the axis of the lines, ``transforms`` the kind of each
+    transformed axis.
+
+    * Serial: lines along x (y and z transformed) where the z transform costs fewer flops than the x
+      transform (:func:`x_lines_cheaper`), else along z (x and y transformed).
+    * Distributed with z whole in the home block (``dims[1] == 1``): x and z transformed in the home block,
+      lines along y split over the ranks (partition method, no transposes).
+    * Distributed otherwise: the x transform in the home x-pencil, the y transform in y-pencils, the z
+      lines in z-pencils (4 transposes per solve).
     """
 
     def __init__(self, decomposition, mirror: bool = True):

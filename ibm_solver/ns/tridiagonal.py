@@ -161,16 +161,9 @@ def solve_shifted_lines(c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarray, low
     shape (chunks, (3 n + 1) tile), one row per parallel chunk of p (values, elimination factors,
     periodic correction, shifts of ``tile`` lines).  A singular line (zero shift and singular
     rows) gives non-finite values; the caller replaces it."""
-    if c.ndim != 3 or not c.flags.c_contiguous or c.dtype != np.float64:
-        raise ValueError("c must be a C-contiguous 3D float64 array")
     na, nbl, n = c.shape
-    lower = _coefficients(lower, n, "lower")
-    diag = _coefficients(diag, n, "diag")
-    upper = _coefficients(upper, n, "upper")
-    lam_a, lam_b = _coefficients(lam_a, na, "lam_a"), _coefficients(lam_b, nbl, "lam_b")
-    if tiles.ndim != 2 or tiles.shape[1] < (3 * n + 1) * tile or not tiles.flags.c_contiguous:
-        raise ValueError(f"tiles must be a C-contiguous (chunks, >= {(3 * n + 1) * tile}) array")
-    line = (0, n - 2 if periodic else n - 1, n - 1, bool(periodic), lower, diag, upper)
+    line, lam_a, lam_b = _shifted_line(c, n, na, nbl, lam_a, lam_b, lower, diag, upper, periodic)
+    _check_scratch(tiles, (3 * n + 1) * tile, "tiles")
     _shifted_lines(c.reshape(na * nbl, 1, n), nbl, lam_a, lam_b, line, tiles, tile)
 
 
@@ -191,17 +184,27 @@ def solve_shifted_lines_axis0(c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarra
     (rows contiguous), each with its own factors; the chunks of ``scratch`` (:func:`shifted_axis0_scratch`)
     take j = chunk, chunk + chunks, ...  A singular line (zero shift and singular rows) gives non-finite
     values; the caller replaces it."""
+    n, na, nbl = c.shape
+    line, lam_a, lam_b = _shifted_line(c, n, na, nbl, lam_a, lam_b, lower, diag, upper, periodic)
+    _check_scratch(scratch, (2 * n + 1) * nbl, "scratch")
+    _shifted_lines_axis0(c, lam_a, lam_b, line, scratch)
+
+
+def _shifted_line(c, n, na, nbl, lam_a, lam_b, lower, diag, upper, periodic):
+    """Checked arguments of the shifted-line solvers: (line, lam_a, lam_b), line = (lo, last, hi,
+    periodic, lower, diag, upper) over the n rows of a line."""
     if c.ndim != 3 or not c.flags.c_contiguous or c.dtype != np.float64:
         raise ValueError("c must be a C-contiguous 3D float64 array")
-    n, na, nbl = c.shape
     lower = _coefficients(lower, n, "lower")
     diag = _coefficients(diag, n, "diag")
     upper = _coefficients(upper, n, "upper")
     lam_a, lam_b = _coefficients(lam_a, na, "lam_a"), _coefficients(lam_b, nbl, "lam_b")
-    if scratch.ndim != 2 or scratch.shape[1] < (2 * n + 1) * nbl or not scratch.flags.c_contiguous:
-        raise ValueError(f"scratch must be a C-contiguous (chunks, >= {(2 * n + 1) * nbl}) array")
-    line = (0, n - 2 if periodic else n - 1, n - 1, bool(periodic), lower, diag, upper)
-    _shifted_lines_axis0(c, lam_a, lam_b, line, scratch)
+    return (0, n - 2 if periodic else n - 1, n - 1, bool(periodic), lower, diag, upper), lam_a, lam_b
+
+
+def _check_scratch(scratch, columns, name):
+    if scratch.ndim != 2 or scratch.shape[1] < columns or not scratch.flags.c_contiguous:
+        raise ValueError(f"{name} must be a C-contiguous (chunks, >= {columns}) array")
 
 
 # --------------------------------------------------------------------------- argument checks
