@@ -10,8 +10,9 @@ rank r + 1), the block's part of the solution is
 where y solves the block's rows with a = b = 0, g solves them with right-hand side
 ``-lower[first]`` in row first (zero elsewhere) and h with ``-upper[last]`` in row last.  Fixed
 rows (identity rows of the ``fixed`` mask) hold ``x = rhs`` and do not couple: a fixed row first
-(or last) has g = 0 (h = 0).  Without a mask g and h are the same for every line (1D, computed
-once); with one, every line has its own (two more block solves).
+(or last) has g = 0 (h = 0).  g and h are the same for every line without a fixed row in the block
+(1D, computed once); each line with one (a body's forcing points) gets its own, by one more
+elimination of that line alone.
 
 The block's first and last values u_r = x[first], v_r = x[last] then satisfy, for every line,
 
@@ -69,24 +70,25 @@ def solve_split_lines(comm, axis: int, lower: np.ndarray, diag: np.ndarray, uppe
     ends = _buffer(scratch, ("ends", axis), (6,) + lanes)
     if active:
         tridiagonal.solve_along_axis(axis, lower, diag, upper, rhs, first, last, False, fixed=fixed, work=work)
-        if fixed is None:
-            g, h = _shared_couplings(axis, lower, diag, upper, rhs.shape[axis], first, last, couple_low,
-                                     couple_high)
-        else:
-            g = _own_coupling(scratch, "g", axis, lower, diag, upper, rhs, first, last, couple_low,
-                              -lower[first], first, fixed, work)
-            h = _own_coupling(scratch, "h", axis, lower, diag, upper, rhs, first, last, couple_high,
-                              -upper[last], last, fixed, work)
+        g, h = _shared_couplings(axis, lower, diag, upper, rhs.shape[axis], first, last, couple_low, couple_high)
         for n, (field, row) in enumerate(((rhs, first), (rhs, last), (g, first), (g, last), (h, first),
                                           (h, last))):
             ends[n] = _row_plane(field, axis, row)
+        own = _NO_OWN_LINES
+        if fixed is not None:
+            own = _masked_couplings(axis, lower, diag, upper, fixed, first, last, couple_low, couple_high, lanes)
+            lane, g_own, h_own = own
+            flagged = lane >= 0
+            for n, (field, row) in enumerate(((g_own, first), (g_own, last), (h_own, first), (h_own, last))):
+                ends[2 + n][flagged] = field[lane[flagged], row]
     else:
         ends[...] = 0.0
     below, above = exchange_ends(comm, ends, periodic, scratch, axis)
     if not active:
         return
     target = rhs if add_to is None else add_to
-    _combine(rhs, axis, first, last, below, above, g, h, g.ndim == 1, target, add_to is not None)
+    _combine(rhs, axis, first, last, below, above, g, h, *own, own is not _NO_OWN_LINES, target,
+             add_to is not None)
 
 
 def exchange_ends(comm, ends, periodic, scratch, key):
@@ -159,18 +161,52 @@ def _shared_couplings(axis, lower, diag, upper, size, first, last, couple_low, c
     return out
 
 
-def _own_coupling(scratch, name, axis, lower, diag, upper, rhs, first, last, couple, value, row, fixed,
-                  work):
-    """g (or h) of every line of the block with fixed rows: the block solve of a right-hand side that
-    is ``value`` in ``row`` (0 where that row is fixed) and zero elsewhere."""
-    field = _buffer(scratch, (name, axis), rhs.shape)
-    field[...] = 0.0
-    if couple:
-        plane = _row_plane(field, axis, row)
-        plane[...] = value * (1 - _row_plane(fixed, axis, row))
-        tridiagonal.solve_along_axis(axis, lower, diag, upper, field, first, last, False, fixed=fixed,
-                                     work=work)
-    return field
+_NO_OWN_LINES = (np.full((1, 1), -1, dtype=np.int32), np.zeros((1, 1)), np.zeros((1, 1)))
+
+
+def _masked_couplings(axis, lower, diag, upper, fixed, first, last, couple_low, couple_high, lanes):
+    """g and h of the lines of the block that hold a fixed row in first..last: (lane, g_own, h_own) with
+    lane (lanes, int32) the row of g_own / h_own (each (count, size along axis)) that holds a line's own
+    g and h, -1 for the lines that take the shared ones."""
+    rows = fixed[1:-1, first:last + 1, 1:-1] if axis == 1 else fixed[1:-1, 1:-1, first:last + 1]
+    flagged = np.any(rows, axis=axis)
+    lane = np.full(lanes, -1, dtype=np.int32)
+    count = int(np.count_nonzero(flagged))
+    lane[flagged] = np.arange(count, dtype=np.int32)
+    lane_a, lane_b = (np.ascontiguousarray(v, dtype=np.int64) for v in np.nonzero(flagged))
+    size = fixed.shape[axis]
+    g_own, h_own = np.zeros((count, size)), np.zeros((count, size))
+    _own_lines_couplings(fixed, axis, lower, diag, upper, first, last, couple_low, couple_high, lane_a, lane_b,
+                         g_own, h_own)
+    return lane, g_own, h_own
+
+
+@nb.njit(parallel=True, **_JIT)
+def _own_lines_couplings(fixed, axis, lower, diag, upper, first, last, couple_low, couple_high, lane_a, lane_b,
+                         g, h):
+    """g[n] and h[n] (rows first..last) of the line (lane_a[n], lane_b[n]) (interior lane indices) with its
+    fixed rows as identity rows: the block solves of -lower[first] e_first and -upper[last] e_last (zero
+    where that row is fixed, or without the coupling)."""
+    for n in nb.prange(lane_a.size):
+        a, b = lane_a[n] + 1, lane_b[n] + 1
+        cp = np.empty(last + 1)
+        for r in range(first, last + 1):
+            f = fixed[a, r, b] if axis == 1 else fixed[a, b, r]
+            keep = 0.0 if f else 1.0
+            lo, d, up = lower[r] * keep, diag[r] * keep + (1.0 - keep), upper[r] * keep
+            rg = -lower[first] * keep if (r == first and couple_low) else 0.0
+            rh = -upper[last] * keep if (r == last and couple_high) else 0.0
+            if r > first:
+                d -= lo * cp[r - 1]
+                rg -= lo * g[n, r - 1]
+                rh -= lo * h[n, r - 1]
+            inv = 1.0 / d
+            cp[r] = up * inv
+            g[n, r] = rg * inv
+            h[n, r] = rh * inv
+        for r in range(last - 1, first - 1, -1):
+            g[n, r] -= cp[r] * g[n, r + 1]
+            h[n, r] -= cp[r] * h[n, r + 1]
 
 
 def _double():
@@ -233,28 +269,33 @@ def _neighbour_values(ends, periodic, out):
 
 
 @nb.njit(parallel=True, **_JIT)
-def _combine(x, axis, first, last, below, above, g, h, shared, target, accumulate):
-    """x += below g + above h on rows first..last along ``axis``; g, h: of x's shape, or (``shared``)
-    1D along ``axis``, the same for every line; target += x if accumulate."""
+def _combine(x, axis, first, last, below, above, g, h, lane, g_own, h_own, has_own, target, accumulate):
+    """x += below g + above h on rows first..last along ``axis``; g, h: 1D along ``axis``, the couplings of
+    the lines without fixed rows; the lines with ``lane >= 0`` (``has_own``) take g_own[lane], h_own[lane]
+    instead.  target += x if accumulate."""
     n0, n1, n2 = x.shape[0] - 2, x.shape[1] - 2, x.shape[2] - 2
-    g1, h1 = g.reshape(-1), h.reshape(-1)
-    s0, s1 = x.shape[1] * x.shape[2], x.shape[2]
     for i in nb.prange(1, n0 + 1):
         for j in range(1, n1 + 1):
             if axis == 1 and (j < first or j > last):
                 continue
+            own = -1
+            if axis == 2 and has_own:
+                own = lane[i - 1, j - 1]
             for k in range(1, n2 + 1):
                 if axis == 1:
                     a, b = below[i - 1, k - 1], above[i - 1, k - 1]
+                    m = j
+                    if has_own:
+                        own = lane[i - 1, k - 1]
                 elif k < first or k > last:
                     continue
                 else:
                     a, b = below[i - 1, j - 1], above[i - 1, j - 1]
-                if shared:
-                    m = j if axis == 1 else k
+                    m = k
+                if own >= 0:
+                    value = x[i, j, k] + a * g_own[own, m] + b * h_own[own, m]
                 else:
-                    m = i * s0 + j * s1 + k
-                value = x[i, j, k] + a * g1[m] + b * h1[m]
+                    value = x[i, j, k] + a * g[m] + b * h[m]
                 x[i, j, k] = value
                 if accumulate:
                     target[i, j, k] += value
