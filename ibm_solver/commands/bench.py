@@ -56,8 +56,9 @@ def traffic_model(two_d: bool = False) -> dict:
       stay in cache between elimination and back substitution); the y and z sweeps (3D, serial: fused
       per x-slab; 2D: the y sweep) read it once more and add the solution to the velocity (read u,
       write u) instead of storing it;
-    * poisson: right-hand side (read u, v, w; write rhs) and the solve: x-transform (read rhs, write b),
-      y-transform (read b, write c), z-sweep (read and write c), x- and y-back-transforms (read, write);
+    * poisson: right-hand side (read u, v, w; write rhs) and the serial solve: the first transform (read
+      rhs, write b), the second (read b, write c), the line sweep (read and write c), the two
+      back-transforms (read, write);
     * projection: read phi, u, v, w, p; write u, v, w, p.
     """
     r, wr = 8, 16

@@ -280,6 +280,7 @@ class DirectPoissonSolver:
         self._x_home = [np.empty(self.shape) for _ in range(2)]
         self._partition_scratch = {}
         self.products = DenseProducts(nb.get_num_threads())
+        self._set_mean_weights(1)
 
     def _solve_split_lines(self, rhs, out):
         dec = self.decomposition
@@ -296,6 +297,7 @@ class DirectPoissonSolver:
                                       self._partition_scratch)
             dec.row_comm.Allgatherv(self._null_local,
                                     [self._null_line, self._null_counts, self._null_offsets, _mpi_double()])
+            self._log_mean(self._null_line, rhs)
             np.matmul(self._y_pseudo_inverse_rows, self._null_line, out=t0[0, :, 0])
             mm.right(self.transform_z, True, t0.reshape(-1, nz), u0.reshape(-1, nz))
             mm.left(self.transform_x, True, u0.reshape(nx, -1), t0.reshape(nx, -1))
