@@ -85,6 +85,12 @@ def fixed_step_case(case, max_velocity: float = 1.0):
     return case_from_dict(raw, case.source), dt
 
 
+def uniform_stream(state, grid) -> None:
+    """Initial field (for ``run_case(initial=...)``): the unit stream along x exists at t = 0, as a body
+    started impulsively sees it in its own frame."""
+    state.u[...] = 1.0
+
+
 class _Initial(Observer):
     """Changes the initial field of a fresh run before its first step."""
 

@@ -77,14 +77,11 @@ def run(model: str, h: float, offset: float, reynolds: float = tp.RE, end: float
     window = (end - (tp.WINDOW[1] - tp.WINDOW[0]), end)
     pressure = []
 
-    def uniform_stream(state, grid):
-        state.u[...] = 1.0
-
     def on_step(state, forcing, grid):
         if model == "sheet" and window[0] < state.t <= window[1] + 1e-9:
             pressure.append(pressure_gradient_force(state, forcing, grid))
 
-    forcing, _, _, grid, wall = common.run_case(case, initial=uniform_stream, on_step=on_step,
+    forcing, _, _, grid, wall = common.run_case(case, initial=common.uniform_stream, on_step=on_step,
                                                 bodies=common.as_membranes if model == "markers" else None)
     m = common.plate_frame_means(forcing, window, tp.SPAN, momentum_balance=True)
     R = forcing.bodies[0].state(0.0)[0]

@@ -56,14 +56,9 @@ def plate_case(thickness: float | None, h: float, alpha_deg: float = ALPHA_DEG):
     return case_from_dict(raw, "plate_thickness_2d.toml")
 
 
-def uniform_stream(state, grid):
-    """The stream exists at t = 0 (an impulsive start of the plate in its own frame)."""
-    state.u[...] = 1.0
-
-
 def run(thickness: float | None, h: float, alpha_deg: float = ALPHA_DEG) -> tuple[dict, dict]:
     case = plate_case(thickness, h, alpha_deg)
-    forcing, stepper, state, grid, wall = common.run_case(case, MAX_VELOCITY, initial=uniform_stream)
+    forcing, stepper, state, grid, wall = common.run_case(case, MAX_VELOCITY, initial=common.uniform_stream)
     rec = common.plate_frame_means(forcing, WINDOW, grid.z.length)   # the stream along x: C_x drag, C_y lift
     m = common.plate_frame_means(forcing, WINDOW, grid.z.length, momentum_balance=True)
     cl, cd = rec["C_y"], rec["C_x"]

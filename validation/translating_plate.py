@@ -60,12 +60,8 @@ def plate_case(model: str, thickness: float, moving: bool, cfl: float, h: float 
 
 def run_one(model, thickness, moving, cfl, h=H):
     case = plate_case(model, thickness, moving, cfl, h)
-
-    def uniform_stream(state, grid):   # the fixed plate: the stream exists at t = 0, as the moving plate's relative flow
-        if not moving:
-            state.u[...] = 1.0
-
-    forcing, ts, st, grid, wall = common.run_case(case, initial=uniform_stream)
+    # the fixed plate: the stream exists at t = 0, as the moving plate's relative flow
+    forcing, ts, st, grid, wall = common.run_case(case, initial=None if moving else common.uniform_stream)
     s = forcing.forces.series("plate")
     m = common.plate_frame_means(forcing, WINDOW, SPAN, momentum_balance=True)
     cn, ct, cl, cd = m["C_N"], m["C_T"], m["C_y"], m["C_x"]

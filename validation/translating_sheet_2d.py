@@ -41,12 +41,8 @@ def sheet_case(moving: bool, cfl: float, h: float, reynolds: float, end: float):
 
 def run(moving: bool, cfl: float, h: float, reynolds: float, end: float = WINDOW[1]) -> dict:
     case = sheet_case(moving, cfl, h, reynolds, end)
-
-    def uniform_stream(state, grid):   # the fixed plate: the stream exists at t = 0
-        if not moving:
-            state.u[...] = 1.0
-
-    forcing, stepper, state, grid, wall = common.run_case(case, initial=uniform_stream)
+    # the fixed plate: the stream exists at t = 0
+    forcing, stepper, state, grid, wall = common.run_case(case, initial=None if moving else common.uniform_stream)
     m = common.plate_frame_means(forcing, WINDOW, grid.z.length, momentum_balance=True)
     return {"plate": "moving" if moving else "fixed", "cfl": cfl, "h": h, "Re": reynolds, "C_N": round(m["C_N"], 4),
             "C_T/C_N %": round(100.0 * m["C_T"] / m["C_N"], 2), "KE": round(float(stepper.kinetic_energy(state)), 4),
