@@ -32,6 +32,8 @@ import time
 
 import numpy as np
 
+from ..ns.blas_threads import describe_kernels, openblas_kernels
+
 logger = logging.getLogger(__name__)
 
 TARGET_NS_PER_CELL_STEP = 90.0      # the 3.0M-cell bench on the 2-core machine, near idle
@@ -127,12 +129,6 @@ def _build(case):
     solver = build_solver(case)
     solver.boundary_conditions.fill_velocity_halos(solver.state, solver.state.t)
     return solver.grid, solver.stepper, solver.state
-
-
-def openblas_kernels() -> list[str]:
-    """The kernel family of each loaded OpenBLAS (the Poisson solver's dense products run on them)."""
-    from ..ns.blas_threads import openblas_kernels as kernels
-    return kernels()
 
 
 def _triad_kernel():
@@ -286,7 +282,7 @@ def format_poisson_report(r: dict) -> str:
             f"(target <= {TARGET_POISSON_NS_PER_CELL_SOLVE:g} at 4M cells), relative residual "
             f"{r['relative_residual']:.1e}, transforms "
             f"{', '.join(f'{axis} {kind}' for axis, kind in r['transforms'].items())}, lines along {r['lines']}, "
-            f"OpenBLAS kernels {', '.join(sorted(set(r['openblas_kernels']))) or 'none found'}, "
+            f"{describe_kernels(r['openblas_kernels'])}, "
             f"load average {r['load_average'][0]:.2f} / {r['load_average'][1]:.2f}")
 
 
@@ -312,7 +308,7 @@ def format_report(r: dict) -> str:
         lines.append(f"forcing    {100 * r['forcing_share']:8.1f} % of the step (target < "
                      f"{100 * TARGET_FORCING_SHARE:g} %)")
     lines.append(f"load average {r['load_average'][0]:.2f} before, {r['load_average'][1]:.2f} after; "
-                 f"OpenBLAS kernels {', '.join(sorted(set(r['openblas_kernels']))) or 'none found'}")
+                 f"{describe_kernels(r['openblas_kernels'])}")
     lines.append(f"max|div| {r['max_divergence']:.2e}")
     return "\n".join(lines)
 

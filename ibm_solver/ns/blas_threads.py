@@ -44,6 +44,11 @@ def openblas_kernels() -> list[str]:
     return names
 
 
+def describe_kernels(names: list[str]) -> str:
+    """"OpenBLAS kernels <family>[, <family>]" of :func:`openblas_kernels`' list (each family once)."""
+    return "OpenBLAS kernels " + (", ".join(sorted(set(names))) or "none found")
+
+
 def openblas_thread_setters() -> list:
     """(set, get) ctypes functions of every OpenBLAS loaded in this process (numpy's, scipy's)."""
     found = []

@@ -37,7 +37,7 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.linalg
 
-from .blas_threads import openblas_kernels, openblas_thread_setters as _openblas_thread_setters
+from .blas_threads import describe_kernels, openblas_kernels, openblas_thread_setters as _openblas_thread_setters
 from .eigen_transform import axis_operator, axis_pseudo_inverse, axis_transform, is_mirror_symmetric
 from .grid import Grid
 from .partitioned import solve_split_shifted_lines
@@ -374,8 +374,8 @@ def x_lines_cheaper(grid: Grid, mirror: bool = True) -> bool:
 
 
 def _kernels_note() -> str:
-    """"OpenBLAS kernels <family>" of the loaded OpenBLAS (the dense products' speed depends on it)."""
-    return "OpenBLAS kernels " + (", ".join(sorted(set(openblas_kernels()))) or "none found")
+    """The loaded OpenBLAS's kernels, for the log (the dense products' speed depends on them)."""
+    return describe_kernels(openblas_kernels())
 
 
 def _mpi_double():
