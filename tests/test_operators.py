@@ -179,3 +179,15 @@ def test_fused_explicit_increments_equal_the_per_component_kernels():
     ops.explicit_increments(u, v, w, p, mx, my, mz, *prev, untouched, now[1], now[2], untouched, inc[1], inc[2],
                             1, 0, *ranges[1], *ranges[2], *args)
     assert (untouched == 7.0).all()
+
+
+def test_fused_kernels_refuse_a_face_range_not_starting_at_one():
+    grid = make_grid(random_nodes(6, 2), random_nodes(5, 3), random_nodes(4, 4), periodic=(False,) * 3)
+    a = [np.zeros(grid.array_shape) for _ in range(14)]
+    mx, my, mz = ops.grid_metrics(grid)
+    with pytest.raises(ValueError, match="start at 1"):
+        ops.explicit_increments(*a[:4], mx, my, mz, *a[4:13], 1, 5, 1, 4, 2, 3, 0.01, 0.5, 0.0, 0.3, 0.01)
+    with pytest.raises(ValueError, match="start at 1"):
+        ops.project_and_update_pressure(*a[:5], mx, my, mz, 2, 5, 1, 4, 1, 3, 0.1, 0.0, False)
+    # an empty range may start anywhere
+    ops.project_and_update_pressure(*a[:5], mx, my, mz, 3, 2, 1, 4, 1, 3, 0.1, 0.0, False)

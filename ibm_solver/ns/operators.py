@@ -314,6 +314,13 @@ def laplacian_at_z_faces(w, dcx, dfx, dcy, dfy, dcz, dfz, out, lo, hi):
     _convection_and_laplacian(w, w, w, *_metrics_from_spacing(dcx, dfx, dcy, dfy, dcz, dfz), 2, out, lo, hi, True)
 
 
+@numba.njit(inline="always", **_JIT)
+def _check_ranges(ulo, uhi, vlo, vhi, wlo, whi):
+    """The fused kernels' face ranges each start at 1 (the unknown faces) or are empty (lo > hi)."""
+    if (ulo != 1 and ulo <= uhi) or (vlo != 1 and vlo <= vhi) or (wlo != 1 and wlo <= whi):
+        raise ValueError("each face range must start at 1 or be empty (lo > hi)")
+
+
 # ----------------------------------------------------------------------------------------------
 # fused explicit RK3 increment: r = dt [-gamma N^{k-1} - zeta N^{k-2} - 2 alpha G p + (2 alpha/Re) L u]
 # ----------------------------------------------------------------------------------------------
@@ -325,13 +332,22 @@ def explicit_increments(u, v, w, p, mx, my, mz, prev_u, prev_v, prev_w, now_u, n
     """All three components in one pass over memory (u, v, w, p read once per cell).
 
     For each component c on its unknown faces (``ulo..uhi`` along x for u, ``vlo..vhi`` along y for
-    v, ``wlo..whi`` along z for w; an empty range, lo > hi, skips the component; the other two axes
-    run over 1..n): ``now_c = N(u)_c`` (convection at time level k-1) and
+    v, ``wlo..whi`` along z for w; each starts at 1, or is empty, lo > hi, which skips the
+    component; the other two axes run over 1..n): ``now_c = N(u)_c`` (convection at time level k-1) and
     ``inc_c = dt * (-gamma N^{k-1} - zeta N^{k-2} - 2 alpha G p + (2 alpha / Re) L u_c)``, where
     ``prev_c`` holds N^{k-2} (finite; zeta = 0 in the first substep) and ``two_alpha_over_re`` is 0
     when inviscid.  Velocities: faces, halo layout; p: centres.  The inner (contiguous z) loops have
     no branches and no divisions, so that they vectorize.
+
+    Vectorization: every inner loop starts at the constant 1, so that LLVM can drop numba's
+    negative-index wrap-around from the k - 1 and k + 1 indices (with a run-time start it keeps a
+    select per index and loads lane by lane); and the parallel body holds no boolean variable, so
+    that numba declares the array arguments ``noalias`` (its alias analysis counts a stored boolean
+    as a possible alias) and LLVM needs no run-time overlap checks.  The arrays written must
+    therefore not overlap any other argument, except those of a component with an empty range,
+    which are not touched.
     """
+    _check_ranges(ulo, uhi, vlo, vhi, wlo, whi)
     nx, ny, nz = u.shape[0] - 2, u.shape[1] - 2, u.shape[2] - 2
     c_now = -dt * gamma
     c_prev = -dt * zeta
@@ -339,9 +355,8 @@ def explicit_increments(u, v, w, p, mx, my, mz, prev_u, prev_v, prev_w, now_u, n
     c_lap = dt * two_alpha_over_re
     for i in numba.prange(1, nx + 1):
         gx = c_grad * mx[RDF, i]
-        do_u = ulo <= i <= uhi
         for j in range(1, ny + 1):
-            if do_u:
+            if ulo <= i <= uhi:
                 for k in range(1, nz + 1):
                     n_now = _convection_u(u, v, w, i, j, k, mx, my, mz)
                     inc_u[i, j, k] = (c_now * n_now + c_prev * prev_u[i, j, k]
@@ -356,7 +371,7 @@ def explicit_increments(u, v, w, p, mx, my, mz, prev_u, prev_v, prev_w, now_u, n
                                       + gy * (p[i, j + 1, k] - p[i, j, k])
                                       + c_lap * _laplacian_v(v, i, j, k, mx, my, mz))
                     now_v[i, j, k] = n_now
-            for k in range(wlo, whi + 1):
+            for k in range(1, whi + 1):
                 n_now = _convection_w(u, v, w, i, j, k, mx, my, mz)
                 inc_w[i, j, k] = (c_now * n_now + c_prev * prev_w[i, j, k]
                                   + c_grad * mz[RDF, k] * (p[i, j, k + 1] - p[i, j, k])
@@ -421,20 +436,22 @@ def project_and_update_pressure(u, v, w, p, phi, mx, my, mz, ulo, uhi, vlo, vhi,
     ``p += phi - p_coef (D G phi)`` at the interior centres (p_coef = alpha_k dt / Re, 0 if inviscid;
     ``G = 0`` on the closed faces through the metrics' PLO/PHI rows).  ``phi``: centres, halo layout,
     periodic ghosts filled; its ghosts next to closed faces are multiplied by 0 and must be finite.
+    Loops and aliasing as in :func:`explicit_increments` (each range starts at 1 or is empty; the
+    arrays written overlap no other argument, except those of a component with an empty range).
     """
+    _check_ranges(ulo, uhi, vlo, vhi, wlo, whi)
     nx, ny, nz = phi.shape[0] - 2, phi.shape[1] - 2, phi.shape[2] - 2
     for i in numba.prange(1, nx + 1):
         cu = coef * mx[RDF, i]
-        do_u = ulo <= i <= uhi
         for j in range(1, ny + 1):
-            if do_u:
+            if ulo <= i <= uhi:
                 for k in range(1, nz + 1):
                     u[i, j, k] -= cu * (phi[i + 1, j, k] - phi[i, j, k])
             if vlo <= j <= vhi:
                 cv = coef * my[RDF, j]
                 for k in range(1, nz + 1):
                     v[i, j, k] -= cv * (phi[i, j + 1, k] - phi[i, j, k])
-            for k in range(wlo, whi + 1):
+            for k in range(1, whi + 1):
                 w[i, j, k] -= coef * mz[RDF, k] * (phi[i, j, k + 1] - phi[i, j, k])
             if update_pressure:
                 for k in range(1, nz + 1):

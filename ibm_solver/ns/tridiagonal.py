@@ -471,23 +471,29 @@ def _slab_lines(x, j, mask, has_mask, line, factors, work, region, t, accumulate
 
 @nb.njit(inline="always", **_JIT)
 def _gather(src, line0, count, lo, hi, tile):
-    """Transpose rows lo..hi of the lines src[line0 + b, 0, .], b < count, into tile[., 0, b]."""
+    """Transpose rows lo..hi of the lines src[line0 + b, 0, .], b < count, into tile[., 0, b].
+
+    The indices are unsigned (here and in :func:`_scatter`): numba wraps a negative signed index
+    around, and with the run-time start lo LLVM cannot drop that select from the inner loop."""
+    z = np.uint64(0)
     for b in range(count):
-        for m in range(lo, hi + 1):
-            tile[m, 0, b] = src[line0 + b, 0, m]
+        line, lane = np.uint64(line0 + b), np.uint64(b)
+        for m in range(np.uint64(lo), np.uint64(hi + 1)):
+            tile[m, z, lane] = src[line, z, m]
 
 
 @nb.njit(inline="always", **_JIT)
 def _scatter(tile, count, lo, hi, dst, line0, accumulate):
     """The inverse of :func:`_gather`, or ``dst +=`` the tile (``accumulate``)."""
-    if accumulate:
-        for b in range(count):
-            for m in range(lo, hi + 1):
-                dst[line0 + b, 0, m] += tile[m, 0, b]
-    else:
-        for b in range(count):
-            for m in range(lo, hi + 1):
-                dst[line0 + b, 0, m] = tile[m, 0, b]
+    z = np.uint64(0)
+    for b in range(count):
+        line, lane = np.uint64(line0 + b), np.uint64(b)
+        if accumulate:
+            for m in range(np.uint64(lo), np.uint64(hi + 1)):
+                dst[line, z, m] += tile[m, z, lane]
+        else:
+            for m in range(np.uint64(lo), np.uint64(hi + 1)):
+                dst[line, z, m] = tile[m, z, lane]
 
 
 @nb.njit(inline="always", **_JIT)
