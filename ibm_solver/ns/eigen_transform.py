@@ -21,6 +21,7 @@ mirror transform lists the even modes, then the odd ones.
 """
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 import scipy.linalg
 
@@ -117,6 +118,74 @@ def is_mirror_symmetric(axis: Axis) -> bool:
                 and np.all(np.abs(off - off[::-1]) <= MIRROR_TOLERANCE * np.abs(off)))
 
 
+# The folds of a mirror transform: numba kernels without the GIL (they run in the products' threads).
+# Along the last axis the mirrored index runs backwards through memory, which numpy's strided loops
+# handle several times slower; it is unsigned here, so that no negative-index wrap-around is emitted.
+
+@nb.njit(nogil=True, cache=True)
+def _fold_middle(x, even, odd):
+    """Fold of (s, n, m) blocks along the middle axis (:meth:`MirrorTransform._fold`)."""
+    s, n, m = x.shape
+    h = n // 2
+    for a in range(s):
+        for i in range(h):
+            r = n - 1 - i
+            for c in range(m):
+                low, high = x[a, i, c], x[a, r, c]
+                even[a, i, c] = low + high
+                odd[a, i, c] = low - high
+        if n % 2:
+            for c in range(m):
+                even[a, h, c] = x[a, h, c]
+
+
+@nb.njit(nogil=True, cache=True)
+def _unfold_middle(even, odd, out):
+    """Unfold into (s, n, m) blocks along the middle axis (:meth:`MirrorTransform._unfold`)."""
+    s, n, m = out.shape
+    h = n // 2
+    for a in range(s):
+        for i in range(h):
+            r = n - 1 - i
+            for c in range(m):
+                e, o = even[a, i, c], odd[a, i, c]
+                out[a, i, c] = e + o
+                out[a, r, c] = e - o
+        if n % 2:
+            for c in range(m):
+                out[a, h, c] = even[a, h, c]
+
+
+@nb.njit(nogil=True, cache=True)
+def _fold_last(x, even, odd):
+    """Fold of (rows, n) blocks along the last axis (:meth:`MirrorTransform._fold`)."""
+    rows, n = x.shape
+    h = n // 2
+    top = np.uint64(n - 1)
+    for a in range(rows):
+        for i in range(np.uint64(h)):
+            low, high = x[a, i], x[a, top - i]
+            even[a, i] = low + high
+            odd[a, i] = low - high
+        if n % 2:
+            even[a, h] = x[a, h]
+
+
+@nb.njit(nogil=True, cache=True)
+def _unfold_last(even, odd, out):
+    """Unfold into (rows, n) blocks along the last axis (:meth:`MirrorTransform._unfold`)."""
+    rows, n = out.shape
+    h = n // 2
+    top = np.uint64(n - 1)
+    for a in range(rows):
+        for i in range(np.uint64(h)):
+            e, o = even[a, i], odd[a, i]
+            out[a, i] = e + o
+            out[a, top - i] = e - o
+        if n % 2:
+            out[a, h] = even[a, h]
+
+
 class DenseTransform:
     """``W`` and ``M`` of one axis as dense matrices.  lam (n,): the eigenvalues in mode order."""
 
@@ -198,25 +267,17 @@ class MirrorTransform:
             self._scratch[key] = (np.empty(shape_even), np.empty(shape_odd))
         return self._scratch[key]
 
-    def _fold(self, x, even, odd):
+    @staticmethod
+    def _fold(x, even, odd):
         """even[:, :h] = x_i + x_{n-1-i}, odd = x_i - x_{n-1-i} (and even[:, h] = x_h) along axis 1: the
-        middle axis of (s, n, m) blocks, the last of (m, n) ones (n >= 4, so n - h - 1 >= 1)."""
-        n, h = self.n, self.h
-        low, high = x[:, :h], x[:, n - 1:n - h - 1:-1]
-        np.add(low, high, out=even[:, :h])
-        np.subtract(low, high, out=odd)
-        if n % 2:
-            np.copyto(even[:, h], x[:, h])
+        middle axis of (s, n, m) blocks, the last of (m, n) ones."""
+        (_fold_middle if x.ndim == 3 else _fold_last)(x, even, odd)
 
-    def _unfold(self, even, odd, out):
+    @staticmethod
+    def _unfold(even, odd, out):
         """out_i = a_i + b_i, out_{n-1-i} = a_i - b_i (and out_h = a_h) from a = even, b = odd, along axis 1
         as in :meth:`_fold`."""
-        n, h = self.n, self.h
-        a = even[:, :h]
-        np.add(a, odd, out=out[:, :h])
-        np.subtract(a, odd, out=out[:, n - 1:n - h - 1:-1])
-        if n % 2:
-            np.copyto(out[:, h], even[:, h])
+        (_unfold_middle if out.ndim == 3 else _unfold_last)(even, odd, out)
 
     def _blocked(self, backward: bool, x: np.ndarray, out: np.ndarray, slot: int, slabs: int,
                  columns: int) -> None:
