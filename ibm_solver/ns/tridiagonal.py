@@ -426,7 +426,7 @@ def _own_lines(x, j, shifted, mods, cp, q, b0, b1, line, t, accumulate):
 def _any_set(mask, m, j, k0, k1):
     """Whether any of mask[m, j, k0..k1] is set (an OR over the row, which vectorizes)."""
     acc = np.uint8(0)
-    for k in range(k0, k1 + 1):
+    for k in range(np.uint64(k0), np.uint64(k1 + 1)):
         acc |= mask[m, j, k]
     return acc != 0
 
@@ -514,14 +514,18 @@ def _slab_tiles(y, i, s1, mask, has_mask, line, factors, work, region, tile, tar
         count = min(tile, s1 - 1 - j0)
         line0 = i * s1 + j0
         _gather(y, line0, count, lo, hi, values)
-        fixed_rows = 0.0
+        fixed_rows = False
         if has_mask:
             for b in range(count):
-                for m in range(lo, hi + 1):
-                    f = np.float64(mask[line0 + b, 0, m])
-                    factors_tile[m, 0, b] = f
-                    fixed_rows += f
-        if fixed_rows == 0.0:
+                if _any_set(mask, line0 + b, 0, lo, hi):
+                    fixed_rows = True
+                    break
+        if fixed_rows:
+            for b in range(count):
+                row, lane = np.uint64(line0 + b), np.uint64(b)
+                for m in range(np.uint64(lo), np.uint64(hi + 1)):
+                    factors_tile[m, 0, lane] = np.float64(mask[row, 0, m])
+        if not fixed_rows:
             _shared_lines(values, 0, 0, count - 1, line, factors, values, False)
         else:
             _own_lines(values, 0, False, factors_tile, factors_tile, correction, 0, count - 1, line, values,
