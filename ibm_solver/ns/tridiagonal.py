@@ -14,8 +14,9 @@ with coefficients shared by all lines (1D arrays indexed by the array index alon
 
 The kernel family.  Both line kernels solve *lanes* of a 3D C-contiguous array ``x``: lane ``k`` of
 row ``m`` is ``x[m, j, k]``, so the lanes of one row are contiguous and the inner loops run across
-lanes (vectorized).  The lane and transpose indices are unsigned: numba wraps a negative signed index
-around, and where a loop starts at a run-time value LLVM cannot drop that select from the loop.  :func:`_lines_view` gives the halo-layout array in that form.
+lanes (vectorized).  :func:`_lines_view` gives the halo-layout array in that form.  The lane and
+transpose indices are unsigned: numba wraps a negative signed index around, and where a loop starts at a
+run-time value LLVM cannot drop that select from the loop.
 
 * :func:`_shared_lines`: the elimination factors are the same for every lane; :func:`_factor`
   computes them once per call (O(n)).
@@ -319,41 +320,42 @@ def _shared_lines(x, j, b0, b1, line, factors, t, accumulate):
     value becomes final (t in x's layout)."""
     lo, last, hi, periodic, lower, _, upper = line
     cp, inv, q, d_hi = factors
+    lane0, lane1 = np.uint64(b0), np.uint64(b1 + 1)
     s = inv[lo]
-    for b in range(np.uint64(b0), np.uint64(b1 + 1)):
+    for b in range(lane0, lane1):
         x[lo, j, b] *= s
     for m in range(lo + 1, last + 1):
         a, s = lower[m], inv[m]
-        for b in range(np.uint64(b0), np.uint64(b1 + 1)):
+        for b in range(lane0, lane1):
             x[m, j, b] = (x[m, j, b] - a * x[m - 1, j, b]) * s
     final = accumulate and not periodic    # the back substitution gives the solution
     if final:
-        for b in range(np.uint64(b0), np.uint64(b1 + 1)):
+        for b in range(lane0, lane1):
             t[last, j, b] += x[last, j, b]
     for m in range(last - 1, lo - 1, -1):
         c = cp[m]
         if final:
-            for b in range(np.uint64(b0), np.uint64(b1 + 1)):
+            for b in range(lane0, lane1):
                 x[m, j, b] -= c * x[m + 1, j, b]
                 t[m, j, b] += x[m, j, b]
         else:
-            for b in range(np.uint64(b0), np.uint64(b1 + 1)):
+            for b in range(lane0, lane1):
                 x[m, j, b] -= c * x[m + 1, j, b]
     if periodic:
         lh, uh = lower[hi], upper[hi]
-        for b in range(np.uint64(b0), np.uint64(b1 + 1)):
+        for b in range(lane0, lane1):
             x[hi, j, b] = (x[hi, j, b] - lh * x[last, j, b] - uh * x[lo, j, b]) * d_hi
         if accumulate:
-            for b in range(np.uint64(b0), np.uint64(b1 + 1)):
+            for b in range(lane0, lane1):
                 t[hi, j, b] += x[hi, j, b]
         for m in range(lo, last + 1):
             c = q[m]
             if accumulate:
-                for b in range(np.uint64(b0), np.uint64(b1 + 1)):
+                for b in range(lane0, lane1):
                     x[m, j, b] += c * x[hi, j, b]
                     t[m, j, b] += x[m, j, b]
             else:
-                for b in range(np.uint64(b0), np.uint64(b1 + 1)):
+                for b in range(lane0, lane1):
                     x[m, j, b] += c * x[hi, j, b]
 
 
@@ -378,7 +380,8 @@ def _own_lines(x, j, shifted, mods, cp, q, b0, b1, line, t, accumulate):
     mods[m, j, b] is 1 (0: the shared row).  The mask may be cp itself (j = 0): each value is read
     before it is overwritten, and row hi is never written."""
     lo, last, hi, periodic, lower, diag, upper = line
-    for b in range(np.uint64(b0), np.uint64(b1 + 1)):
+    lane0, lane1 = np.uint64(b0), np.uint64(b1 + 1)
+    for b in range(lane0, lane1):
         a, d, u = _row(lower, diag, upper, lo, shifted, mods, lo, j, b)
         rden = 1.0 / d
         cp[lo, 0, b] = u * rden
@@ -387,7 +390,7 @@ def _own_lines(x, j, shifted, mods, cp, q, b0, b1, line, t, accumulate):
             q[lo, 0, b] = -(a + (u if lo == last else 0.0)) * rden
     for m in range(lo + 1, last + 1):
         at_last = 1.0 if m == last else 0.0
-        for b in range(np.uint64(b0), np.uint64(b1 + 1)):
+        for b in range(lane0, lane1):
             a, d, u = _row(lower, diag, upper, m, shifted, mods, m, j, b)
             rden = 1.0 / (d - a * cp[m - 1, 0, b])
             cp[m, 0, b] = u * rden
@@ -396,10 +399,10 @@ def _own_lines(x, j, shifted, mods, cp, q, b0, b1, line, t, accumulate):
                 q[m, 0, b] = (-u * at_last - a * q[m - 1, 0, b]) * rden
     final = accumulate and not periodic
     if final:
-        for b in range(np.uint64(b0), np.uint64(b1 + 1)):
+        for b in range(lane0, lane1):
             t[last, j, b] += x[last, j, b]
     for m in range(last - 1, lo - 1, -1):
-        for b in range(np.uint64(b0), np.uint64(b1 + 1)):
+        for b in range(lane0, lane1):
             c = cp[m, 0, b]
             x[m, j, b] -= c * x[m + 1, j, b]
             if periodic:
@@ -407,14 +410,14 @@ def _own_lines(x, j, shifted, mods, cp, q, b0, b1, line, t, accumulate):
             if final:
                 t[m, j, b] += x[m, j, b]
     if periodic:
-        for b in range(np.uint64(b0), np.uint64(b1 + 1)):
+        for b in range(lane0, lane1):
             a, d, u = _row(lower, diag, upper, hi, shifted, mods, hi, j, b)
             den = d + a * q[last, 0, b] + u * q[lo, 0, b]
             x[hi, j, b] = (x[hi, j, b] - a * x[last, j, b] - u * x[lo, j, b]) / den
             if accumulate:
                 t[hi, j, b] += x[hi, j, b]
         for m in range(lo, last + 1):
-            for b in range(np.uint64(b0), np.uint64(b1 + 1)):
+            for b in range(lane0, lane1):
                 x[m, j, b] += q[m, 0, b] * x[hi, j, b]
                 if accumulate:
                     t[m, j, b] += x[m, j, b]
