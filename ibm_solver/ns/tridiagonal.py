@@ -524,15 +524,11 @@ def _slab_tiles(y, i, s1, mask, has_mask, line, factors, work, region, tile, tar
                     fixed_rows = True
                     break
         if fixed_rows:
-            for b in range(count):
-                row, lane = np.uint64(line0 + b), np.uint64(b)
-                for m in range(np.uint64(lo), np.uint64(hi + 1)):
-                    factors_tile[m, 0, lane] = np.float64(mask[row, 0, m])
-        if not fixed_rows:
-            _shared_lines(values, 0, 0, count - 1, line, factors, values, False)
-        else:
+            _gather(mask, line0, count, lo, hi, factors_tile)   # the 0/1 mask as float64 rows
             _own_lines(values, 0, False, factors_tile, factors_tile, correction, 0, count - 1, line, values,
                        False)
+        else:
+            _shared_lines(values, 0, 0, count - 1, line, factors, values, False)
         _scatter(values, count, lo, hi, target if accumulate else y, line0, accumulate)
 
 
