@@ -257,3 +257,34 @@ def test_shifted_lines_along_the_first_axis_match_the_reference(periodic, n):
     assert worst < 1e-12
     with pytest.raises(ValueError):
         solve_shifted_lines_axis0(c, lam_a, lam_b, lower, diag, upper, periodic, scratch[:, :-1])
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_lines_without_fixed_rows_keep_their_digits_beside_fixed_lines(axis):
+    """The kernels find fixed rows by words of eight mask bytes, so a line next to a fixed one may take the
+    per-lane kernels: every line without fixed rows must come out bit for bit as without any mask, and a
+    mask set only outside the solved rows and lines (halos, rows beyond lo..hi) changes no digit."""
+    shape = (14, 17, 19)
+    rng = np.random.default_rng(5 + axis)
+    lower, diag, upper = _coefficients(rng, shape[axis])
+    rhs = rng.standard_normal(shape)
+    lo, hi = 2, shape[axis] - 3
+    plain = rhs.copy()
+    solve_along_axis(axis, lower, diag, upper, plain, lo, hi, False, work=allocate_work(shape))
+    fixed = np.zeros(shape, dtype=bool)
+    fixed[5:8, 6:9, 7:10] = True
+    masked = rhs.copy()
+    solve_along_axis(axis, lower, diag, upper, masked, lo, hi, False, fixed=fixed, work=allocate_work(shape))
+    line_fixed = np.moveaxis(fixed, axis, 0)[lo:hi + 1].any(axis=0)
+    moved_plain, moved_masked = np.moveaxis(plain, axis, 0), np.moveaxis(masked, axis, 0)
+    free = ~line_fixed[1:-1, 1:-1]
+    assert free.sum() > 0 and (~free).sum() > 0
+    assert np.array_equal(moved_masked[:, 1:-1, 1:-1][:, free], moved_plain[:, 1:-1, 1:-1][:, free])
+    outside = np.zeros(shape, dtype=bool)
+    outside[0], outside[-1], outside[:, 0], outside[:, -1], outside[:, :, 0], outside[:, :, -1] = (True,) * 6
+    index = [slice(None)] * 3
+    index[axis] = slice(0, lo)
+    outside[tuple(index)] = True
+    halo_only = rhs.copy()
+    solve_along_axis(axis, lower, diag, upper, halo_only, lo, hi, False, fixed=outside, work=allocate_work(shape))
+    assert np.array_equal(halo_only, plain)

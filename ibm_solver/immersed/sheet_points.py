@@ -26,8 +26,11 @@ the sheet; Y, Z its body-frame planform coordinates.
   removed uniformly over them, so that a closed domain's pressure equation stays solvable.
 
 All work is inside the sheet's bounding box with one point of margin: X is tabulated there once (on
-one thread: a parallel launch costs more than this work), the points are classified and filled in
-parallel over the box's x-slabs, and the crossing point is computed only where X changes sign.
+one thread: a parallel launch costs more than this work); a branch-free pass marks the candidates (X
+changes sign towards a neighbour, or the point lies on the plane) and counts them per x-slab; each
+candidate is classified once, its arrays filled in parallel over the box's x-slabs, and the candidates
+that are neither forcing points nor on the sheet are dropped.  The crossing point is computed only where
+X changes sign.
 """
 from __future__ import annotations
 
@@ -112,48 +115,35 @@ def _box_spacing(px, py, pz, first, shape):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _may_cross(X, a, b, c, active):
-    """False where X keeps the sign of X[a, b, c] at both neighbours along every active axis: no grid
-    line from the point crosses the sheet's plane (the test :func:`_point` makes first)."""
-    f = X[a, b, c]
-    if active[0] and (f * X[a - 1, b, c] <= 0.0 or f * X[a + 1, b, c] <= 0.0):
-        return True
-    if active[1] and (f * X[a, b - 1, c] <= 0.0 or f * X[a, b + 1, c] <= 0.0):
-        return True
-    return active[2] and (f * X[a, b, c - 1] <= 0.0 or f * X[a, b, c + 1] <= 0.0)
-
-
-@numba.njit(cache=True, error_model="numpy", parallel=True)
-def _point_kinds(params, table, R, x0, v0, om, comp, px, py, pz, first, active, X):
-    """kind[a, b, c]: 1 forcing point, 2 on the sheet, 0 neither, for the box points (interior of X's box).
-    A point farther from the plane than ON_SHEET times the box's largest spacing, whose neighbours all
-    lie on its side, is neither (:func:`_may_cross`); only the others go through :func:`_point`."""
+def _candidates(X, active, off_sheet):
+    """cand[a, b, c]: whether box point (a, b, c) (interior of X's box) may be a forcing point or lie on
+    the sheet: |X| <= off_sheet, or X changes sign (or vanishes) towards a neighbour along an active
+    axis (the test :func:`_point` makes first).  count[a]: the candidates of slab a.  The test is
+    branch-free, so that the loop over c vectorizes; one thread (as :func:`_normal_on_box`)."""
     ni, nj, nk = X.shape
-    kind = np.zeros((ni, nj, nk), np.int8)
-    off_sheet = ON_SHEET * _box_spacing(px, py, pz, first, X.shape)
-    for a in numba.prange(1, ni - 1):
-        nbr_ijk = np.zeros((6, 3), np.int64)
-        svals = np.zeros(6)
-        vvals = np.zeros(6)
-        i = first[0] - 1 + a
+    cand = np.zeros((ni, nj, nk), np.bool_)
+    count = np.zeros(ni, np.int64)
+    ax, ay, az = active[0], active[1], active[2]
+    for a in range(1, ni - 1):
+        n = 0
         for b in range(1, nj - 1):
-            j = first[1] - 1 + b
             for c in range(1, nk - 1):
-                if abs(X[a, b, c]) > off_sheet and not _may_cross(X, a, b, c, active):
-                    continue
-                k = first[2] - 1 + c
-                h = max_spacing(px, py, pz, i, j, k, active)
-                m = _point(params, table, R, x0, v0, om, comp, px, py, pz, i, j, k, a, b, c, X, h, active,
-                           nbr_ijk, svals, vvals)
-                if m != 0:
-                    kind[a, b, c] = 1 if m > 0 else 2
-    return kind
+                f = X[a, b, c]
+                hit = ((abs(f) <= off_sheet)
+                       | (ax & ((f * X[a - 1, b, c] <= 0.0) | (f * X[a + 1, b, c] <= 0.0)))
+                       | (ay & ((f * X[a, b - 1, c] <= 0.0) | (f * X[a, b + 1, c] <= 0.0)))
+                       | (az & ((f * X[a, b, c - 1] <= 0.0) | (f * X[a, b, c + 1] <= 0.0))))
+                cand[a, b, c] = hit
+                n += hit
+        count[a] = n
+    return cand, count
 
 
 @numba.njit(cache=True, error_model="numpy", parallel=True)
-def _fill_points(params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz, first, active, dims, X, kind, offset,
-                 flat, ijk, xyz, vol, inside, forcing, const, nbr, coef, vbody, cell_cut):
-    """The point arrays of the box points with kind != 0, in box order: those of slab a from offset[a]."""
+def _fill_points(params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz, active, dims, first, X, cand, offset,
+                 flat, ijk, xyz, vol, inside, forcing, const, nbr, coef, vbody, cell_cut, keep):
+    """The point arrays of the candidates (:func:`_candidates`), in box order: those of slab a from
+    offset[a]; keep[p] is false where candidate p is neither a forcing point nor on the sheet."""
     ni, nj, nk = X.shape
     n1, n2 = dims[1], dims[2]
     for a in numba.prange(1, ni - 1):
@@ -165,9 +155,16 @@ def _fill_points(params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz, fir
         for b in range(1, nj - 1):
             j = first[1] - 1 + b
             for c in range(1, nk - 1):
-                if kind[a, b, c] == 0:
+                if not cand[a, b, c]:
                     continue
                 k = first[2] - 1 + c
+                h = max_spacing(px, py, pz, i, j, k, active)
+                m = _point(params, table, R, x0, v0, om, comp, px, py, pz, i, j, k, a, b, c, X, h, active,
+                           nbr_ijk, svals, vvals)
+                keep[p] = m != 0
+                if m == 0:
+                    p += 1
+                    continue
                 xf, yf, zf = px[i], py[j], pz[k]
                 flat[p] = (i * n1 + j) * n2 + k
                 ijk[p, 0], ijk[p, 1], ijk[p, 2] = i, j, k
@@ -175,14 +172,11 @@ def _fill_points(params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz, fir
                 vol[p] = wx[i] * wy[j] * wz[k]
                 vb = rigid_velocity(comp, v0, om, x0, xf, yf, zf)
                 vbody[p] = vb
-                if kind[a, b, c] == 2:
+                if m < 0:
                     inside[p] = True
                     const[p] = vb
                     nbr[p, 0] = flat[p]
                 else:
-                    h = max_spacing(px, py, pz, i, j, k, active)
-                    m = _point(params, table, R, x0, v0, om, comp, px, py, pz, i, j, k, a, b, c, X, h, active,
-                               nbr_ijk, svals, vvals)
                     forcing[p] = True
                     num = 0.0
                     wsum = 0.0
@@ -205,21 +199,23 @@ def _fill_points(params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz, fir
 
 @numba.njit(cache=True, error_model="numpy")
 def _classify(params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz, first, last, active, dims, X):
-    ni, nj, nk = X.shape
-    kind = _point_kinds(params, table, R, x0, v0, om, comp, px, py, pz, first, active, X)
-    offset = np.zeros(ni, np.int64)   # first point index of each slab a
-    count = 0
+    """The candidates of the box (:func:`_candidates`; ON_SHEET times the box's largest spacing bounds
+    every point's on-sheet distance), each classified once by :func:`_point`, the others dropped."""
+    ni = X.shape[0]
+    cand, count = _candidates(X, active, ON_SHEET * _box_spacing(px, py, pz, first, X.shape))
+    offset = np.zeros(ni, np.int64)   # first candidate index of each slab a
+    total = 0
     for a in range(1, ni - 1):
-        offset[a] = count
-        for b in range(1, nj - 1):
-            for c in range(1, nk - 1):
-                if kind[a, b, c] != 0:
-                    count += 1
-    flat, ijk, xyz, vol, inside, forcing, const, nbr, coef, vbody = allocate_points(count)
-    cell_cut = np.zeros((count, 2), np.bool_)
-    _fill_points(params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz, first, active, dims, X, kind, offset,
-                 flat, ijk, xyz, vol, inside, forcing, const, nbr, coef, vbody, cell_cut)
-    return flat, ijk, xyz, vol, inside, forcing, const, nbr, coef, vbody, cell_cut
+        offset[a] = total
+        total += count[a]
+    flat, ijk, xyz, vol, inside, forcing, const, nbr, coef, vbody = allocate_points(total)
+    cell_cut = np.zeros((total, 2), np.bool_)
+    keep = np.empty(total, np.bool_)
+    _fill_points(params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz, active, dims, first, X, cand, offset,
+                 flat, ijk, xyz, vol, inside, forcing, const, nbr, coef, vbody, cell_cut, keep)
+    kept = np.nonzero(keep)[0]
+    return (flat[kept], ijk[kept], xyz[kept], vol[kept], inside[kept], forcing[kept], const[kept], nbr[kept],
+            coef[kept], vbody[kept], cell_cut[kept])
 
 
 def classify_sheet(params, table, R, x0, v0, om, comp, px, py, pz, wx, wy, wz, first, last, active, dims):

@@ -23,6 +23,11 @@ run-time value LLVM cannot drop that select from the loop.
 * :func:`_own_lines`: every lane has its own factors, kept in ``work``; its rows are modified per
   lane, either to identity rows by a mask (``fixed``) or by a shift of the diagonal (the z lines of
   :mod:`ibm_solver.ns.poisson`, :func:`solve_shifted_lines`).
+* :func:`_mixed_lines`: both in one pass over the rows, own factors on a span of lanes and the shared
+  ones on the rest (a slab whose fixed rows lie in a few lanes, non-periodic).
+
+The fixed rows are found by reading the mask eight bytes at a time (:func:`_bytes_set`): a slab, tile or
+row without a set word takes the shared factors, and only inside set words are single bytes read.
 
 Two layouts map the lines of the halo-layout array onto lanes:
 
@@ -43,7 +48,7 @@ import numba as nb
 import numpy as np
 
 _TILE = 16          # lines per tile along the contiguous axis (no fixed rows)
-_TILE_FIXED = 8     # lines per tile along the contiguous axis (with fixed rows: three tiles)
+_TILE_FIXED = 16    # lines per tile along the contiguous axis (with fixed rows: three tiles)
 
 _JIT = dict(cache=True, error_model="numpy")
 
@@ -95,7 +100,7 @@ def solve_along_axis(axis: int, lower: np.ndarray, diag: np.ndarray, upper: np.n
     upper = _coefficients(upper, size, "upper")
     work = _checked_work(work, rhs.shape)
     target, accumulate = _checked_target(add_to, rhs)
-    mask, has_mask = _checked_mask(fixed, rhs)
+    mask, has_mask, words = _checked_mask(fixed, rhs)
     s0, s1, s2 = rhs.shape
 
     if periodic and lo == hi:
@@ -114,9 +119,9 @@ def solve_along_axis(axis: int, lower: np.ndarray, diag: np.ndarray, upper: np.n
     if has_mask:
         mask = _lines_view(mask, view)
     if axis < 2:
-        _sweep_slabs(y, mask, has_mask, axis, rhs.shape[axis], line, factors, work, target, accumulate)
+        _sweep_slabs(y, mask, has_mask, words, axis, rhs.shape[axis], line, factors, work, target, accumulate)
     else:
-        _sweep_tiles(y, s0, s1, mask, has_mask, line, factors, work, _tile_sizes(s1), target, accumulate)
+        _sweep_tiles(y, s0, s1, mask, has_mask, words, line, factors, work, _tile_sizes(s1), target, accumulate)
 
 
 def solve_along_axes12(y, z, rhs: np.ndarray, fixed: np.ndarray | None = None,
@@ -140,13 +145,13 @@ def solve_along_axes12(y, z, rhs: np.ndarray, fixed: np.ndarray | None = None,
         diag = _coefficients(diag, size, "diag")
         upper = _coefficients(upper, size, "upper")
         prepared.append(_prepare(lower, diag, upper, lo, hi, periodic, np.empty(3 * (size + 2))))
-    mask, has_mask = _checked_mask(fixed, rhs)
+    mask, has_mask, words = _checked_mask(fixed, rhs)
     target, accumulate = _checked_target(add_to, rhs)
     s0, s1, s2 = rhs.shape
     y, target = _lines_view(rhs, 1), _lines_view(target, 1)
     if has_mask:
         mask = _lines_view(mask, 1)
-    _sweep_axes12(y, s0, s1, mask, has_mask, *prepared[0], *prepared[1], work, _tile_sizes(s1), target,
+    _sweep_axes12(y, s0, s1, mask, has_mask, words, *prepared[0], *prepared[1], work, _tile_sizes(s1), target,
                   accumulate)
 
 
@@ -212,6 +217,7 @@ def _check_scratch(scratch, columns, name):
 # --------------------------------------------------------------------------- argument checks
 
 _NO_MASK = np.zeros((1, 1, 1), dtype=np.uint8)
+_NO_WORDS = np.zeros(1, dtype=np.uint64)
 
 
 def _check_rhs(rhs):
@@ -246,16 +252,18 @@ def _checked_target(add_to, rhs):
 
 
 def _checked_mask(fixed, rhs):
-    """(uint8 mask of rhs's shape, has_mask); a (1, 1, 1) placeholder where there is none."""
+    """(uint8 mask of rhs's shape, has_mask, words): words are the mask's flat bytes read as uint64, up to
+    its last whole word (:func:`_bytes_set`); placeholders where there is no mask."""
     if fixed is None:
-        return _NO_MASK, False
+        return _NO_MASK, False, _NO_WORDS
     if fixed.shape != rhs.shape or not fixed.flags.c_contiguous:
         raise ValueError("fixed must be a C-contiguous array of rhs's shape")
     if fixed.dtype == np.bool_:
         fixed = fixed.view(np.uint8)
     elif fixed.dtype != np.uint8:
         raise ValueError("fixed must be bool or uint8")
-    return fixed, True
+    flat = fixed.reshape(-1)
+    return fixed, True, flat[:flat.size - flat.size % 8].view(np.uint64)
 
 
 def _lines_view(a, view):
@@ -423,30 +431,91 @@ def _own_lines(x, j, shifted, mods, cp, q, b0, b1, line, t, accumulate):
                     t[m, j, b] += x[m, j, b]
 
 
+@nb.njit(inline="always", **_JIT)
+def _mixed_lines(x, j, mask, cp, b0, b1, lanes, line, factors, t, accumulate):
+    """Lanes 1..lanes of the non-periodic lines x[m, j, b] in one pass over the rows: lanes b0..b1 with
+    their own factors cp[m, 0, b] and identity rows where mask[m, j, b] is set (as :func:`_own_lines`),
+    the others with the shared ``factors`` (as :func:`_shared_lines`), each lane with the same digits as
+    those kernels give it.  Each row is read once, where the two kernels one after the other would
+    stream the slab's rows two or three times.  ``accumulate`` as in :func:`_shared_lines`."""
+    lo, last, _, _, lower, diag, upper = line
+    shared_cp, inv = factors[0], factors[1]
+    before0, before1 = np.uint64(1), np.uint64(b0)
+    own0, own1 = np.uint64(b0), np.uint64(b1 + 1)
+    after0, after1 = np.uint64(b1 + 1), np.uint64(lanes + 1)
+    s = inv[lo]
+    for b in range(before0, before1):
+        x[lo, j, b] *= s
+    for b in range(own0, own1):
+        _, d, u = _row(lower, diag, upper, lo, False, mask, lo, j, b)
+        rden = 1.0 / d
+        cp[lo, 0, b] = u * rden
+        x[lo, j, b] *= rden
+    for b in range(after0, after1):
+        x[lo, j, b] *= s
+    for m in range(lo + 1, last + 1):
+        a, s = lower[m], inv[m]
+        for b in range(before0, before1):
+            x[m, j, b] = (x[m, j, b] - a * x[m - 1, j, b]) * s
+        for b in range(own0, own1):
+            a_own, d, u = _row(lower, diag, upper, m, False, mask, m, j, b)
+            rden = 1.0 / (d - a_own * cp[m - 1, 0, b])
+            cp[m, 0, b] = u * rden
+            x[m, j, b] = (x[m, j, b] - a_own * x[m - 1, j, b]) * rden
+        for b in range(after0, after1):
+            x[m, j, b] = (x[m, j, b] - a * x[m - 1, j, b]) * s
+    if accumulate:
+        for b in range(before0, after1):
+            t[last, j, b] += x[last, j, b]
+    for m in range(last - 1, lo - 1, -1):
+        c = shared_cp[m]
+        for b in range(before0, before1):
+            x[m, j, b] -= c * x[m + 1, j, b]
+        for b in range(own0, own1):
+            x[m, j, b] -= cp[m, 0, b] * x[m + 1, j, b]
+        for b in range(after0, after1):
+            x[m, j, b] -= c * x[m + 1, j, b]
+        if accumulate:
+            for b in range(before0, after1):
+                t[m, j, b] += x[m, j, b]
+
+
 # --------------------------------------------------------------------------- layouts
 
 @nb.njit(inline="always", **_JIT)
-def _any_set(mask, m, j, k0, k1):
-    """Whether any of mask[m, j, k0..k1] is set (an OR over the row, which vectorizes)."""
-    acc = np.uint8(0)
-    for k in range(np.uint64(k0), np.uint64(k1 + 1)):
-        acc |= mask[m, j, k]
+def _bytes_set(words, b0, b1):
+    """Whether the mask may have a set value among its flat bytes b0..b1: an OR over the uint64 words
+    that cover them (``words``: :func:`_checked_mask`), so bytes next to the range count too.  The bytes
+    past the last whole word lie in the last x-slab, a halo slab, which no solved line reaches."""
+    acc = np.uint64(0)
+    w1 = min(np.uint64(b1) >> np.uint64(3), np.uint64(words.size - 1))
+    for w in range(np.uint64(b0) >> np.uint64(3), w1 + np.uint64(1)):
+        acc |= words[w]
     return acc != 0
 
 
 @nb.njit(inline="always", **_JIT)
-def _rows_set(mask, r0, r1):
-    """Whether any of the rows r0..r1 of mask (view 1 of :func:`_lines_view`) has a set value."""
-    for r in range(r0, r1 + 1):
-        if _any_set(mask, r, 0, 0, mask.shape[2] - 1):
-            return True
-    return False
+def _set_lanes(mask, m, j, words, first, lanes, kmin, kmax):
+    """(kmin, kmax) widened to the set lanes k = 1..lanes of mask[m, j, .], whose lane k is the flat byte
+    first + k of ``words``: a row with no set word is passed over at once, and in the others only the
+    bytes of the nonzero words are looked at."""
+    if not _bytes_set(words, first + 1, first + lanes):
+        return kmin, kmax
+    for w in range((first + 1) >> 3, ((first + lanes) >> 3) + 1):
+        if words[w] == 0:
+            continue
+        for k in range(max(8 * w - first, 1), min(8 * w + 8 - first, lanes + 1)):
+            if mask[m, j, k]:
+                kmin = min(kmin, k)
+                kmax = max(kmax, k)
+    return kmin, kmax
 
 
 @nb.njit(inline="always", **_JIT)
-def _slab_lines(x, j, mask, has_mask, line, factors, work, region, t, accumulate):
+def _slab_lines(x, j, mask, has_mask, words, byte0, row_bytes, line, factors, work, region, t, accumulate):
     """The lines of one slab: row m, lane k at x[m, j, k], lanes k = 1..x.shape[2] - 2.  The lanes
-    kmin..kmax spanning the slab's fixed rows (mask in x's layout) take per-lane factors in
+    kmin..kmax spanning the slab's fixed rows (mask in x's layout; its row m lies at the flat bytes
+    byte0 + m row_bytes + k of ``words``) take per-lane factors in
     work[region .. region + 2 x.shape[0] x.shape[2]) (cp, then q); the other lanes the shared
     factors.  ``accumulate``: the solution is added to t (x's layout)."""
     lo, hi = line[0], line[2]
@@ -454,18 +523,16 @@ def _slab_lines(x, j, mask, has_mask, line, factors, work, region, t, accumulate
     kmin, kmax = lanes + 1, 0
     if has_mask:
         for m in range(lo, hi + 1):
-            if not _any_set(mask, m, j, 1, lanes):
-                continue
-            for k in range(1, lanes + 1):
-                if mask[m, j, k]:
-                    kmin = min(kmin, k)
-                    kmax = max(kmax, k)
+            kmin, kmax = _set_lanes(mask, m, j, words, byte0 + m * row_bytes, lanes, kmin, kmax)
+    n = rows * (lanes + 2)
     if kmin > kmax:
         _shared_lines(x, j, 1, lanes, line, factors, t, accumulate)
+    elif not line[3]:
+        cp = work[region:region + n].reshape((rows, 1, lanes + 2))
+        _mixed_lines(x, j, mask, cp, kmin, kmax, lanes, line, factors, t, accumulate)
     else:
         if kmin > 1:
             _shared_lines(x, j, 1, kmin - 1, line, factors, t, accumulate)
-        n = rows * (lanes + 2)
         cp = work[region:region + n].reshape((rows, 1, lanes + 2))
         q = work[region + n:region + 2 * n].reshape((rows, 1, lanes + 2))
         _own_lines(x, j, False, mask, cp, q, kmin, kmax, line, t, accumulate)
@@ -499,7 +566,7 @@ def _scatter(tile, count, lo, hi, dst, line0, accumulate):
 
 
 @nb.njit(inline="always", **_JIT)
-def _slab_tiles(y, i, s1, mask, has_mask, line, factors, work, region, tile, target, accumulate):
+def _slab_tiles(y, i, s1, mask, has_mask, words, line, factors, work, region, tile, target, accumulate):
     """The lines (i, j, .) along axis 2, j = 1..s1-2, at the rows i s1 + j of y (view 1 of
     :func:`_lines_view`), ``tile`` lines at a time, transposed into work[region ..): values, then
     with fixed rows the mask / factors and the correction tiles (``s2 tile`` elements each).  The
@@ -517,12 +584,7 @@ def _slab_tiles(y, i, s1, mask, has_mask, line, factors, work, region, tile, tar
         count = min(tile, s1 - 1 - j0)
         line0 = i * s1 + j0
         _gather(y, line0, count, lo, hi, values)
-        fixed_rows = False
-        if has_mask:
-            for b in range(count):
-                if _any_set(mask, line0 + b, 0, lo, hi):
-                    fixed_rows = True
-                    break
+        fixed_rows = has_mask and _bytes_set(words, line0 * s2 + lo, (line0 + count - 1) * s2 + hi)
         if fixed_rows:
             _gather(mask, line0, count, lo, hi, factors_tile)   # the 0/1 mask as float64 rows
             _own_lines(values, 0, False, factors_tile, factors_tile, correction, 0, count - 1, line, values,
@@ -535,7 +597,7 @@ def _slab_tiles(y, i, s1, mask, has_mask, line, factors, work, region, tile, tar
 # --------------------------------------------------------------------------- sweeps
 
 @nb.njit(parallel=True, **_JIT)
-def _sweep_slabs(y, mask, has_mask, axis, rows, line, factors, work, target, accumulate):
+def _sweep_slabs(y, mask, has_mask, words, axis, rows, line, factors, work, target, accumulate):
     """Lines along axis 0 or 1 of a halo-layout array (y, mask, target: view ``axis`` of
     :func:`_lines_view`; rows: its shape along ``axis``).  Axis 0: slab j is y[., j, .]; axis 1:
     slab i is the view y[i rows .. (i + 1) rows] with j = 0.  Slab p's per-lane factors in
@@ -544,26 +606,27 @@ def _sweep_slabs(y, mask, has_mask, axis, rows, line, factors, work, target, acc
     for p in nb.prange(1, slabs + 1):
         region = 2 * p * rows * y.shape[2]
         if axis == 0:
-            _slab_lines(y, p, mask, has_mask, line, factors, work, region, target, accumulate)
+            _slab_lines(y, p, mask, has_mask, words, p * y.shape[2], y.shape[1] * y.shape[2], line, factors, work,
+                        region, target, accumulate)
         else:
             a, b = p * rows, (p + 1) * rows
-            _slab_lines(y[a:b], 0, mask[a:b] if has_mask else mask, has_mask, line, factors, work, region,
-                        target[a:b], accumulate)
+            _slab_lines(y[a:b], 0, mask[a:b] if has_mask else mask, has_mask, words, a * y.shape[2], y.shape[2],
+                        line, factors, work, region, target[a:b], accumulate)
 
 
 @nb.njit(parallel=True, **_JIT)
-def _sweep_tiles(y, s0, s1, mask, has_mask, line, factors, work, tiles, target, accumulate):
+def _sweep_tiles(y, s0, s1, mask, has_mask, words, line, factors, work, tiles, target, accumulate):
     """Lines along axis 2 (y: view 1 of :func:`_lines_view`); x-slab i's tiles in work[2 i s1 s2 ..).
     tiles: :func:`_tile_sizes`; a slab whose mask has no set value takes the shared factors throughout."""
     s2 = y.shape[2]
     for i in nb.prange(1, s0 - 1):
-        fixed = has_mask and _rows_set(mask, i * s1 + 1, i * s1 + s1 - 2)
-        _slab_tiles(y, i, s1, mask, fixed, line, factors, work, 2 * i * s1 * s2, tiles[0] if fixed else tiles[1],
-                    target, accumulate)
+        fixed = has_mask and _bytes_set(words, (i * s1 + 1) * s2, (i * s1 + s1 - 1) * s2 - 1)
+        _slab_tiles(y, i, s1, mask, fixed, words, line, factors, work, 2 * i * s1 * s2,
+                    tiles[0] if fixed else tiles[1], target, accumulate)
 
 
 @nb.njit(parallel=True, **_JIT)
-def _sweep_axes12(y, s0, s1, mask, has_mask, line1, factors1, line2, factors2, work, tiles, target,
+def _sweep_axes12(y, s0, s1, mask, has_mask, words, line1, factors1, line2, factors2, work, tiles, target,
                   accumulate):
     """Per x-slab i: its lines along axis 1, then along axis 2 (y: view 1 of :func:`_lines_view`),
     in one work region work[2 i s1 s2 ..) (the axis-1 factors, then the axis-2 tiles); tiles as in
@@ -572,10 +635,10 @@ def _sweep_axes12(y, s0, s1, mask, has_mask, line1, factors1, line2, factors2, w
     for i in nb.prange(1, s0 - 1):
         region = 2 * i * s1 * s2
         a, b = i * s1, (i + 1) * s1
-        fixed = has_mask and _rows_set(mask, a + 1, b - 2)
-        _slab_lines(y[a:b], 0, mask[a:b] if fixed else mask, fixed, line1, factors1, work, region,
-                    y[a:b], False)
-        _slab_tiles(y, i, s1, mask, fixed, line2, factors2, work, region, tiles[0] if fixed else tiles[1],
+        fixed = has_mask and _bytes_set(words, (a + 1) * s2, (b - 1) * s2 - 1)
+        _slab_lines(y[a:b], 0, mask[a:b] if fixed else mask, fixed, words, a * s2, s2, line1, factors1, work,
+                    region, y[a:b], False)
+        _slab_tiles(y, i, s1, mask, fixed, words, line2, factors2, work, region, tiles[0] if fixed else tiles[1],
                     target, accumulate)
 
 
