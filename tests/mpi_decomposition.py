@@ -17,7 +17,7 @@ from ibm_solver.errors import CaseError
 from ibm_solver.ns.grid import Axis, Grid
 from ibm_solver.ns.parallel import MPIDecomposition, SerialDecomposition
 from ibm_solver.ns.poisson import DirectPoissonSolver
-from ibm_solver.ns.tridiagonal import solve_along_axis
+from ibm_solver.ns.tridiagonal import allocate_work, solve_along_axis
 
 from conftest import mirrored_axis
 
@@ -130,6 +130,34 @@ def check_tridiagonal(dec, seed):
         assert err <= TOL * np.max(np.abs(expect)), f"tridiagonal add_to axis {axis} fixed {with_fixed}: {err}"
 
 
+def check_y_then_z(dec, seed):
+    """decomposition.solve_y_then_z against the serial fused sweep, with and without a mask, adding the
+    solution to a field: one pass per x-slab where z is whole and the y lines are split."""
+    from ibm_solver.ns.tridiagonal import solve_along_axes12
+    rng = np.random.default_rng(seed)
+    shape = dec.grid.array_shape
+    sweeps = []
+    for axis in (1, 2):
+        size, n = shape[axis], shape[axis] - 2
+        periodic = dec.periodic[axis]
+        lo, hi = (1, n) if periodic or n < 3 else (2, n - 1)
+        lower, upper = rng.uniform(-1, 1, size), rng.uniform(-1, 1, size)
+        diag = np.abs(lower) + np.abs(upper) + rng.uniform(0.5, 1.5, size)
+        sweeps.append((lower, diag, upper, lo, hi, periodic))
+        if periodic and lo == hi:
+            return   # a single periodic row: no fused sweep (a 2D case has no sweep along it)
+    for fixed in (None, rng.random(shape) < 0.1):
+        g, target = rng.standard_normal(shape), rng.standard_normal(shape)
+        local = np.ascontiguousarray(block(dec, g)).copy()
+        local_target = np.ascontiguousarray(block(dec, target)).copy()
+        local_fixed = None if fixed is None else np.ascontiguousarray(block(dec, fixed))
+        solve_along_axes12(*sweeps, g, fixed=fixed, add_to=target)
+        dec.solve_y_then_z(*sweeps, local, fixed=local_fixed, work=allocate_work(local.shape), add_to=local_target)
+        expect = block(dec, target)
+        err = np.max(np.abs(local_target[1:-1, 1:-1, 1:-1] - expect[1:-1, 1:-1, 1:-1]))
+        assert err <= TOL * np.max(np.abs(expect)), f"y then z, fixed {fixed is not None}: {err}"
+
+
 def check_gather_scatter(dec, seed):
     rng = np.random.default_rng(seed)
     g = rng.standard_normal(dec.grid.array_shape)
@@ -169,7 +197,8 @@ def main():
     paths = set()
     for grid in grids:
         dec = MPIDecomposition(grid, COMM)
-        for check in (check_transposes, check_halos, check_poisson, check_tridiagonal, check_gather_scatter):
+        for check in (check_transposes, check_halos, check_poisson, check_tridiagonal, check_y_then_z,
+                      check_gather_scatter):
             seed += 1
             check(dec, seed)
         check_reductions(dec)
@@ -185,15 +214,16 @@ def main():
     if COMM.Get_size() == 4:   # explicit dims: 4 x 1 slabs and 1 x 4
         for dims in ((4, 1), (1, 4)):
             dec = MPIDecomposition(random_grid((9, 8, 7), (True, False, True), 99), COMM, dims=dims)
-            for check in (check_transposes, check_halos, check_poisson, check_tridiagonal):
+            for check in (check_transposes, check_halos, check_poisson, check_tridiagonal, check_y_then_z):
                 seed += 1
                 check(dec, seed)
         # one cell per block along the split axis: the blocks at the ends hold no active row (lo = 2,
         # hi = n - 1) and the others a single one
         for dims in ((4, 1), (1, 4)):
             dec = MPIDecomposition(random_grid((6, 4, 4), (False, False, False), 98), COMM, dims=dims)
-            seed += 1
-            check_tridiagonal(dec, seed)
+            for check in (check_tridiagonal, check_y_then_z):
+                seed += 1
+                check(dec, seed)
     check_refusal()
     COMM.Barrier()
     if COMM.Get_rank() == 0:

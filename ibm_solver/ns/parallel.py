@@ -87,6 +87,11 @@ class SerialDecomposition:
         tridiagonal.solve_along_axis(axis, lower, diag, upper, rhs, lo, hi, periodic, fixed=fixed, work=work,
                                      add_to=add_to)
 
+    def solve_y_then_z(self, y, z, rhs, fixed=None, work=None, add_to=None):
+        """The sweep along y, then along z (each (lower, diag, upper, lo, hi, periodic)), in one pass
+        (:func:`tridiagonal.solve_along_axes12`); ``add_to`` receives the z sweep's solution."""
+        tridiagonal.solve_along_axes12(y, z, rhs, fixed=fixed, work=work, add_to=add_to)
+
     def bcast(self, obj):
         return obj
 
@@ -328,6 +333,34 @@ class MPIDecomposition:
         return self._buffers[key]
 
     # ------------------------------------------------------------------ tridiagonal sweeps
+    def _solve_split(self, axis, lower, diag, upper, rhs, lo, hi, periodic, fixed, work, add_to, then_z=None):
+        """Lines along the split ``axis`` (1 or 2) by the partition method
+        (:func:`partitioned.solve_split_lines`; coefficients and lo/hi in global indexing)."""
+        offset, n = self.offsets[axis], self.local_shape[axis]
+        rows = slice(offset, offset + n + 2)
+        first, last = max(lo - offset, 1), min(hi - offset, n)
+        partitioned.solve_split_lines(self.row_comm if axis == 1 else self.col_comm, axis, lower[rows],
+                                      diag[rows], upper[rows], rhs, first, last,
+                                      periodic or first + offset > lo, periodic or last + offset < hi,
+                                      periodic, fixed, work, add_to, self._partition_scratch, then_z)
+
+    def solve_y_then_z(self, y, z, rhs, fixed=None, work=None, add_to=None):
+        """The sweep along y, then along z (each (lower, diag, upper, lo, hi, periodic), global indexing),
+        as :meth:`solve_tridiagonal` twice (``add_to`` with the z sweep).  Where the block holds z whole and
+        its y lines are split by the partition method, each x-slab is solved along z right after its y
+        rows are combined, in the same pass; with both whole, as the serial fused sweep."""
+        z_whole = self.local_shape[2] == self.grid.shape[2]
+        if z_whole and self.local_shape[1] == self.grid.shape[1]:
+            tridiagonal.solve_along_axes12(y, z, rhs, fixed=fixed, work=work, add_to=add_to)
+            return
+        lower, diag, upper, lo, hi, periodic = y
+        if z_whole and work is not None and (not periodic or (lo, hi) == (1, self.grid.shape[1])):
+            plan = tridiagonal.z_sweep_plan(z, rhs, fixed, add_to)
+            self._solve_split(1, lower, diag, upper, rhs, lo, hi, periodic, fixed, work, None, plan)
+            return
+        self.solve_tridiagonal(1, lower, diag, upper, rhs, lo, hi, periodic, fixed=fixed, work=work)
+        self.solve_tridiagonal(2, *z[:3], rhs, *z[3:], fixed=fixed, work=work, add_to=add_to)
+
     def solve_tridiagonal(self, axis, lower, diag, upper, rhs, lo, hi, periodic, fixed=None, work=None,
                           add_to=None):
         """Lines along ``axis`` of the home-layout halo array ``rhs``; coefficients and lo/hi in
@@ -344,13 +377,7 @@ class MPIDecomposition:
                                          add_to=add_to)
             return
         if not periodic or (lo, hi) == (1, self.grid.shape[axis]):
-            offset, n = self.offsets[axis], self.local_shape[axis]
-            rows = slice(offset, offset + n + 2)
-            first, last = max(lo - offset, 1), min(hi - offset, n)
-            partitioned.solve_split_lines(self.row_comm if axis == 1 else self.col_comm, axis, lower[rows],
-                                          diag[rows], upper[rows], rhs, first, last,
-                                          periodic or first + offset > lo, periodic or last + offset < hi,
-                                          periodic, fixed, work, add_to, self._partition_scratch)
+            self._solve_split(axis, lower, diag, upper, rhs, lo, hi, periodic, fixed, work, add_to)
             return
         chain = [0, 1] if axis == 1 else [0, 1, 2]
         values = [rhs] + [self._buffer("tridiagonal", o) for o in chain[1:]]

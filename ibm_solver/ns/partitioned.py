@@ -43,7 +43,7 @@ _JIT = dict(cache=True, error_model="numpy")
 def solve_split_lines(comm, axis: int, lower: np.ndarray, diag: np.ndarray, upper: np.ndarray,
                       rhs: np.ndarray, first: int, last: int, couple_low: bool, couple_high: bool,
                       periodic: bool, fixed: np.ndarray | None, work: np.ndarray | None, add_to: np.ndarray | None,
-                      scratch: dict) -> None:
+                      scratch: dict, then_z: tuple | None = None) -> None:
     """Solve, in place on the home-layout halo array ``rhs`` of this rank's block, the lines along
     ``axis`` (1 or 2) whose rows are split over the ranks of ``comm`` (comm rank = block index).
 
@@ -56,11 +56,16 @@ def solve_split_lines(comm, axis: int, lower: np.ndarray, diag: np.ndarray, uppe
     :func:`tridiagonal.solve_along_axis`.  add_to: optional array of ``rhs.shape`` the solution is
     added to on rows first..last and interior lines (``rhs`` then holds the solution there too).
     scratch: a dict this function keeps its buffers in between calls (per decomposition).
+    then_z: optional :func:`tridiagonal.z_sweep_plan` of ``rhs`` (axis 1 only, z whole in the block): each
+    x-slab is then solved along z right after its rows are combined, in the same pass (``add_to`` must be
+    None: the plan holds the z sweep's own).
     """
     if axis not in (1, 2):
         raise ValueError(f"split lines run along axis 1 or 2, not {axis}")
     if add_to is not None and (add_to.shape != rhs.shape or add_to is rhs):
         raise ValueError("add_to must be an array of rhs's shape, distinct from rhs")
+    if then_z is not None and (axis != 1 or add_to is not None or work is None):
+        raise ValueError("then_z needs lines along axis 1, a work array and no add_to")
     active = first <= last
     if fixed is not None:
         fixed = fixed.view(np.uint8) if fixed.dtype == np.bool_ else fixed
@@ -84,6 +89,11 @@ def solve_split_lines(comm, axis: int, lower: np.ndarray, diag: np.ndarray, uppe
     else:
         ends[...] = 0.0
     below, above = exchange_ends(comm, ends, periodic, scratch, axis)
+    if then_z is not None:
+        own = own if active else _NO_OWN_LINES
+        _combine_then_z(rhs, first, last, below, above, g if active else _NO_COUPLING, h if active else _NO_COUPLING,
+                        *own, own is not _NO_OWN_LINES, work, *then_z)
+        return
     if not active:
         return
     target = rhs if add_to is None else add_to
@@ -162,6 +172,7 @@ def _shared_couplings(axis, lower, diag, upper, size, first, last, couple_low, c
 
 
 _NO_OWN_LINES = (np.full((1, 1), -1, dtype=np.int32), np.zeros((1, 1)), np.zeros((1, 1)))
+_NO_COUPLING = np.zeros(1)
 
 
 def _masked_couplings(axis, lower, diag, upper, fixed, first, last, couple_low, couple_high, lanes):
@@ -299,6 +310,27 @@ def _combine(x, axis, first, last, below, above, g, h, lane, g_own, h_own, has_o
                 x[i, j, k] = value
                 if accumulate:
                     target[i, j, k] += value
+
+
+@nb.njit(parallel=True, **_JIT)
+def _combine_then_z(x, first, last, below, above, g, h, lane, g_own, h_own, has_own, work, s1, mask, has_mask,
+                    words, line, factors, tiles, target, accumulate):
+    """Per x-slab i: the axis-1 lines' x += below g + above h on rows first..last (as :func:`_combine`;
+    none where first > last), then the slab's lines along axis 2 (:func:`tridiagonal.z_sweep_slab`, the
+    plan's arguments after ``work``) while it is in cache."""
+    n1, n2 = x.shape[1] - 2, x.shape[2] - 2
+    y = x.reshape((x.shape[0] * x.shape[1], 1, x.shape[2]))
+    for i in nb.prange(1, x.shape[0] - 1):
+        for j in range(max(first, 1), min(last, n1) + 1):
+            gj, hj = g[j], h[j]
+            for k in range(1, n2 + 1):
+                a, b = below[i - 1, k - 1], above[i - 1, k - 1]
+                own = lane[i - 1, k - 1] if has_own else -1
+                if own >= 0:
+                    x[i, j, k] = x[i, j, k] + a * g_own[own, j] + b * h_own[own, j]
+                else:
+                    x[i, j, k] = x[i, j, k] + a * gj + b * hj
+        tridiagonal.z_sweep_slab(i, work, y, s1, mask, has_mask, words, line, factors, tiles, target, accumulate)
 
 
 def solve_split_shifted_lines(comm, c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarray, lower: np.ndarray,

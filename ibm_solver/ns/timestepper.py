@@ -267,10 +267,10 @@ class TimeStepper:
                 # the sweeps' lines cross the upper boundary face of c (index n): keep du = 0 there
                 # whatever the hook wrote, since the last sweep adds du to the velocity on every line
                 inc[(slice(None),) * c + (self.shape[c],)] = 0.0
-            # serial: the y and z sweeps run in one pass per x-slab, unless boundary data on the z faces
-            # must be folded in between them
-            fuse_yz = (self.decomposition.size == 1 and len(sweeps) >= 2 and sweeps[-2].axis == 1
-                       and sweeps[-1].axis == 2 and not self.bc.has_boundary_increments(c, 2))
+            # the y and z sweeps run in one pass per x-slab (decomposition.solve_y_then_z), unless boundary
+            # data on the z faces must be folded in between them
+            fuse_yz = (len(sweeps) >= 2 and sweeps[-2].axis == 1 and sweeps[-1].axis == 2
+                       and not self.bc.has_boundary_increments(c, 2))
             separate = sweeps[:-2] if fuse_yz else sweeps
             for n, sw in enumerate(separate):
                 sw.set_beta(beta)
@@ -289,9 +289,9 @@ class TimeStepper:
                 sz.set_beta(beta)
                 if not sy.periodic:
                     self.bc.add_boundary_increments(c, 1, inc, beta * sy.boundary_lo, beta * sy.boundary_hi)
-                tridiagonal.solve_along_axes12((sy.lower, sy.diag, sy.upper, sy.lo, sy.hi, sy.periodic),
-                                               (sz.lower, sz.diag, sz.upper, sz.lo, sz.hi, sz.periodic), inc,
-                                               fixed=mask, work=self.tridiagonal_work, add_to=vel[c])
+                self.decomposition.solve_y_then_z((sy.lower, sy.diag, sy.upper, sy.lo, sy.hi, sy.periodic),
+                                                  (sz.lower, sz.diag, sz.upper, sz.lo, sz.hi, sz.periodic), inc,
+                                                  fixed=mask, work=self.tridiagonal_work, add_to=vel[c])
             if not sweeps:
                 box = [(1, self.shape[a]) for a in range(3)]
                 box[c] = self.ranges[c]

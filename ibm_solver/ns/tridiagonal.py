@@ -266,6 +266,27 @@ def _checked_mask(fixed, rhs):
     return fixed, True, flat[:flat.size - flat.size % 8].view(np.uint64)
 
 
+def z_sweep_plan(z, rhs: np.ndarray, fixed: np.ndarray | None = None, add_to: np.ndarray | None = None) -> tuple:
+    """The arguments of :func:`z_sweep_slab` after ``y`` (the lines view of ``rhs``, ``rhs.reshape(s0 s1,
+    1, s2)``) for the lines along axis 2 of the halo-layout array ``rhs``: z = (lower, diag, upper, lo, hi,
+    periodic) as in :func:`solve_along_axis`, ``fixed`` and ``add_to`` as there.  For kernels that solve
+    each x-slab along z right after their own pass over it
+    (:func:`ibm_solver.ns.partitioned.solve_split_lines`)."""
+    _check_rhs(rhs)
+    lower, diag, upper, lo, hi, periodic = z
+    size = rhs.shape[2]
+    if not (1 <= lo <= hi <= size - 2) or (periodic and lo == hi):
+        raise ValueError(f"axis 2: need 1 <= lo <= hi <= {size - 2} (lo < hi if periodic), got lo={lo}, hi={hi}")
+    line, factors = _prepare(_coefficients(lower, size, "lower"), _coefficients(diag, size, "diag"),
+                             _coefficients(upper, size, "upper"), lo, hi, periodic, np.empty(3 * (size + 2)))
+    mask, has_mask, words = _checked_mask(fixed, rhs)
+    target, accumulate = _checked_target(add_to, rhs)
+    if has_mask:
+        mask = _lines_view(mask, 1)
+    return (rhs.shape[1], mask, has_mask, words, line, factors, _tile_sizes(rhs.shape[1]), _lines_view(target, 1),
+            accumulate)
+
+
 def _lines_view(a, view):
     """The 3D array of shape (s0, s1, s2) in the lanes form of the kernels: ``a`` itself (view 0:
     the axis-0 lines of slab j are ``a[m, j, k]``), or reshaped to (s0 s1, 1, s2) (view 1: the
@@ -614,15 +635,22 @@ def _sweep_slabs(y, mask, has_mask, words, axis, rows, line, factors, work, targ
                         line, factors, work, region, target[a:b], accumulate)
 
 
+@nb.njit(inline="always", **_JIT)
+def z_sweep_slab(i, work, y, s1, mask, has_mask, words, line, factors, tiles, target, accumulate):
+    """The lines along axis 2 of x-slab i (y: view 1 of :func:`_lines_view`; the other arguments from
+    :func:`z_sweep_plan`), in work[2 i s1 s2 ..); a slab whose mask has no set value takes the shared
+    factors throughout."""
+    s2 = y.shape[2]
+    fixed = has_mask and _bytes_set(words, (i * s1 + 1) * s2, (i * s1 + s1 - 1) * s2 - 1)
+    _slab_tiles(y, i, s1, mask, fixed, words, line, factors, work, 2 * i * s1 * s2, tiles[0] if fixed else tiles[1],
+                target, accumulate)
+
+
 @nb.njit(parallel=True, **_JIT)
 def _sweep_tiles(y, s0, s1, mask, has_mask, words, line, factors, work, tiles, target, accumulate):
-    """Lines along axis 2 (y: view 1 of :func:`_lines_view`); x-slab i's tiles in work[2 i s1 s2 ..).
-    tiles: :func:`_tile_sizes`; a slab whose mask has no set value takes the shared factors throughout."""
-    s2 = y.shape[2]
+    """Lines along axis 2 (y: view 1 of :func:`_lines_view`), slab by slab (:func:`z_sweep_slab`)."""
     for i in nb.prange(1, s0 - 1):
-        fixed = has_mask and _bytes_set(words, (i * s1 + 1) * s2, (i * s1 + s1 - 1) * s2 - 1)
-        _slab_tiles(y, i, s1, mask, fixed, words, line, factors, work, 2 * i * s1 * s2,
-                    tiles[0] if fixed else tiles[1], target, accumulate)
+        z_sweep_slab(i, work, y, s1, mask, has_mask, words, line, factors, tiles, target, accumulate)
 
 
 @nb.njit(parallel=True, **_JIT)
