@@ -279,6 +279,24 @@ def _neighbour_values(ends, periodic, out):
         out[0, 0, m] = theta
 
 
+@nb.njit(inline="always", **_JIT)
+def _combine_y_slab(x, i, first, last, below, above, g, h, lane, g_own, h_own, has_own, target, accumulate):
+    """:func:`_combine` of x-slab i for lines along axis 1 (rows j = first..last, lanes k)."""
+    n1, n2 = x.shape[1] - 2, x.shape[2] - 2
+    for j in range(max(first, 1), min(last, n1) + 1):
+        gj, hj = g[j], h[j]
+        for k in range(1, n2 + 1):
+            a, b = below[i - 1, k - 1], above[i - 1, k - 1]
+            own = lane[i - 1, k - 1] if has_own else -1
+            if own >= 0:
+                value = x[i, j, k] + a * g_own[own, j] + b * h_own[own, j]
+            else:
+                value = x[i, j, k] + a * gj + b * hj
+            x[i, j, k] = value
+            if accumulate:
+                target[i, j, k] += value
+
+
 @nb.njit(parallel=True, **_JIT)
 def _combine(x, axis, first, last, below, above, g, h, lane, g_own, h_own, has_own, target, accumulate):
     """x += below g + above h on rows first..last along ``axis``; g, h: 1D along ``axis``, the couplings of
@@ -286,27 +304,17 @@ def _combine(x, axis, first, last, below, above, g, h, lane, g_own, h_own, has_o
     instead.  target += x if accumulate."""
     n0, n1, n2 = x.shape[0] - 2, x.shape[1] - 2, x.shape[2] - 2
     for i in nb.prange(1, n0 + 1):
+        if axis == 1:
+            _combine_y_slab(x, i, first, last, below, above, g, h, lane, g_own, h_own, has_own, target, accumulate)
+            continue
         for j in range(1, n1 + 1):
-            if axis == 1 and (j < first or j > last):
-                continue
-            own = -1
-            if axis == 2 and has_own:
-                own = lane[i - 1, j - 1]
-            for k in range(1, n2 + 1):
-                if axis == 1:
-                    a, b = below[i - 1, k - 1], above[i - 1, k - 1]
-                    m = j
-                    if has_own:
-                        own = lane[i - 1, k - 1]
-                elif k < first or k > last:
-                    continue
-                else:
-                    a, b = below[i - 1, j - 1], above[i - 1, j - 1]
-                    m = k
+            own = lane[i - 1, j - 1] if has_own else -1
+            a, b = below[i - 1, j - 1], above[i - 1, j - 1]
+            for k in range(max(first, 1), min(last, n2) + 1):
                 if own >= 0:
-                    value = x[i, j, k] + a * g_own[own, m] + b * h_own[own, m]
+                    value = x[i, j, k] + a * g_own[own, k] + b * h_own[own, k]
                 else:
-                    value = x[i, j, k] + a * g[m] + b * h[m]
+                    value = x[i, j, k] + a * g[k] + b * h[k]
                 x[i, j, k] = value
                 if accumulate:
                     target[i, j, k] += value
@@ -315,21 +323,12 @@ def _combine(x, axis, first, last, below, above, g, h, lane, g_own, h_own, has_o
 @nb.njit(parallel=True, **_JIT)
 def _combine_then_z(x, first, last, below, above, g, h, lane, g_own, h_own, has_own, work, s1, mask, has_mask,
                     words, line, factors, tiles, target, accumulate):
-    """Per x-slab i: the axis-1 lines' x += below g + above h on rows first..last (as :func:`_combine`;
-    none where first > last), then the slab's lines along axis 2 (:func:`tridiagonal.z_sweep_slab`, the
-    plan's arguments after ``work``) while it is in cache."""
-    n1, n2 = x.shape[1] - 2, x.shape[2] - 2
+    """Per x-slab i: the axis-1 lines' combine (:func:`_combine_y_slab`; none where first > last), then the
+    slab's lines along axis 2 (:func:`tridiagonal.z_sweep_slab`, the plan's arguments after ``work``) while
+    it is in cache."""
     y = x.reshape((x.shape[0] * x.shape[1], 1, x.shape[2]))
     for i in nb.prange(1, x.shape[0] - 1):
-        for j in range(max(first, 1), min(last, n1) + 1):
-            gj, hj = g[j], h[j]
-            for k in range(1, n2 + 1):
-                a, b = below[i - 1, k - 1], above[i - 1, k - 1]
-                own = lane[i - 1, k - 1] if has_own else -1
-                if own >= 0:
-                    x[i, j, k] = x[i, j, k] + a * g_own[own, j] + b * h_own[own, j]
-                else:
-                    x[i, j, k] = x[i, j, k] + a * gj + b * hj
+        _combine_y_slab(x, i, first, last, below, above, g, h, lane, g_own, h_own, has_own, x, False)
         tridiagonal.z_sweep_slab(i, work, y, s1, mask, has_mask, words, line, factors, tiles, target, accumulate)
 
 

@@ -135,16 +135,7 @@ def solve_along_axes12(y, z, rhs: np.ndarray, fixed: np.ndarray | None = None,
     """
     _check_rhs(rhs)
     work = _checked_work(work, rhs.shape)
-    prepared = []
-    for axis, (lower, diag, upper, lo, hi, periodic) in ((1, y), (2, z)):
-        size = rhs.shape[axis]
-        if not (1 <= lo <= hi <= size - 2) or (periodic and lo == hi):
-            raise ValueError(f"axis {axis}: need 1 <= lo <= hi <= {size - 2} (lo < hi if periodic), "
-                             f"got lo={lo}, hi={hi}")
-        lower = _coefficients(lower, size, "lower")
-        diag = _coefficients(diag, size, "diag")
-        upper = _coefficients(upper, size, "upper")
-        prepared.append(_prepare(lower, diag, upper, lo, hi, periodic, np.empty(3 * (size + 2))))
+    prepared = [_prepared_sweep(1, y, rhs), _prepared_sweep(2, z, rhs)]
     mask, has_mask, words = _checked_mask(fixed, rhs)
     target, accumulate = _checked_target(add_to, rhs)
     s0, s1, s2 = rhs.shape
@@ -273,18 +264,25 @@ def z_sweep_plan(z, rhs: np.ndarray, fixed: np.ndarray | None = None, add_to: np
     each x-slab along z right after their own pass over it
     (:func:`ibm_solver.ns.partitioned.solve_split_lines`)."""
     _check_rhs(rhs)
-    lower, diag, upper, lo, hi, periodic = z
-    size = rhs.shape[2]
-    if not (1 <= lo <= hi <= size - 2) or (periodic and lo == hi):
-        raise ValueError(f"axis 2: need 1 <= lo <= hi <= {size - 2} (lo < hi if periodic), got lo={lo}, hi={hi}")
-    line, factors = _prepare(_coefficients(lower, size, "lower"), _coefficients(diag, size, "diag"),
-                             _coefficients(upper, size, "upper"), lo, hi, periodic, np.empty(3 * (size + 2)))
+    line, factors = _prepared_sweep(2, z, rhs)
     mask, has_mask, words = _checked_mask(fixed, rhs)
     target, accumulate = _checked_target(add_to, rhs)
     if has_mask:
         mask = _lines_view(mask, 1)
     return (rhs.shape[1], mask, has_mask, words, line, factors, _tile_sizes(rhs.shape[1]), _lines_view(target, 1),
             accumulate)
+
+
+def _prepared_sweep(axis, sweep, rhs):
+    """(line, factors) of :func:`_prepare` for ``sweep`` = (lower, diag, upper, lo, hi, periodic) along
+    ``axis`` of ``rhs``, its rows and coefficients checked (a periodic axis needs lo < hi)."""
+    lower, diag, upper, lo, hi, periodic = sweep
+    size = rhs.shape[axis]
+    if not (1 <= lo <= hi <= size - 2) or (periodic and lo == hi):
+        raise ValueError(f"axis {axis}: need 1 <= lo <= hi <= {size - 2} (lo < hi if periodic), "
+                         f"got lo={lo}, hi={hi}")
+    return _prepare(_coefficients(lower, size, "lower"), _coefficients(diag, size, "diag"),
+                    _coefficients(upper, size, "upper"), lo, hi, periodic, np.empty(3 * (size + 2)))
 
 
 def _lines_view(a, view):
