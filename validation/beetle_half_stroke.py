@@ -10,7 +10,8 @@ chordwise share of the wing force at mid-stroke and the half-stroke means, besid
     python beetle_half_stroke.py --pressure-part --case cases/fruit_fly_hover.toml --periods 2
 
 The run goes through ``ibm-solver run`` on cases/beetle_case1_coarse.toml with [time] end_time = T/2
-(``--periods``: that many periods), cfl (and dt_max = 0.04 cfl), [wing] thickness and the wing's plate_model changed, into
+(``--periods``: that many periods), cfl (and dt_max = 0.04 cfl, or the case file's 0.04 with
+``--case-dt-max``), [wing] thickness and the wing's plate_model changed, into
 runs/beetle_half_stroke/<label>.  The chordwise share is computed twice: from forces.h5's C_T / C_N and,
 independently, from its inertial force (Fx, Fy, Fz) and angles (phi, eta) with Q = Rz(-beta) Ry(phi) Rz(eta).
 Writes results/beetle_half_stroke/<label>.json and .csv (the per-step plate-frame records), and
@@ -40,8 +41,9 @@ SHARE_LIMIT = 0.03
 MID = (0.15, 0.35)
 
 
-def case_text(model: str, thickness: float, cfl: float, periods: float = 0.5) -> str:
-    """The coarse case file with the half-stroke changes, run for ``periods`` periods (TOML text)."""
+def case_text(model: str, thickness: float, cfl: float, periods: float = 0.5, scale_dt_max: bool = True) -> str:
+    """The coarse case file with the half-stroke changes, run for ``periods`` periods (TOML text); dt_max
+    0.04 cfl (``scale_dt_max``) or the case file's."""
     text = (ROOT / "cases" / "beetle_case1_coarse.toml").read_text()
     raw = tomllib.loads(text)
     period = raw["time"]["period"]
@@ -52,7 +54,7 @@ def case_text(model: str, thickness: float, cfl: float, periods: float = 0.5) ->
             line = f"end_time = {period * periods}"
         elif key == "cfl":
             line = f"cfl = {cfl}"
-        elif key == "dt_max":
+        elif key == "dt_max" and scale_dt_max:
             line = f"dt_max = {0.04 * cfl}"
         elif key == "fields_at":
             line = "fields_at = []"
@@ -134,15 +136,20 @@ def summary_md() -> str:
     if whole:
         lines += ["", "Period 1 of the runs over a whole period (the time-step check):", "",
                   "| run | CFL | steps | C_L | C_D | C_FY | C_P |", "|---|---|---|---|---|---|---|"]
-        base = next((d for d in whole if d["cfl"] == 1.0 and d["plate_model"] == "sheet"), None)
+        def base_of(d):   # the CFL-1 sheet run with the same dt_max rule
+            return next((b for b in whole if b["cfl"] == 1.0 and b["plate_model"] == "sheet"
+                         and b.get("dt_max_scaled", True) == d.get("dt_max_scaled", True)), None)
+
         for d in whole:
+            base = base_of(d)
             m = d["period_means"][0]
             cells = [f"{m[k]:.4f}" for k in ("C_L", "C_D", "C_FY", "C_P")]
             if base is not None and d is not base and base["plate_model"] == d["plate_model"]:
                 b = base["period_means"][0]
                 cells = [f"{m[k]:.4f} ({100 * (m[k] / b[k] - 1):+.2f}%)" for k in ("C_L", "C_D", "C_FY", "C_P")]
             lines.append(f"| {d['label']} | {d['cfl']} | {d['steps']} | " + " | ".join(cells) + " |")
-        lines.append("(in brackets: against the CFL-1 sheet)")
+        lines.append("(in brackets: against the CFL-1 sheet with the same dt_max: 0.04 cfl, or 0.04 in the runs "
+                     "labelled dtmax0.04, the case file's)")
     lines += ["", "Commands, machine and wall times: each run's .json (`command`, `load_average`)."]
     return "\n".join(lines) + "\n"
 
@@ -207,6 +214,7 @@ def main():
     p.add_argument("--model", choices=("sheet", "slab"), default="sheet")
     p.add_argument("--thickness", type=float, default=0.06)
     p.add_argument("--cfl", type=float, default=1.0)
+    p.add_argument("--case-dt-max", action="store_true", help="keep the case file's dt_max (else 0.04 cfl)")
     p.add_argument("--label", default=None)
     p.add_argument("--analyse", type=Path, default=None, help="analyse an existing run directory instead")
     p.add_argument("--pressure-part", action="store_true",
@@ -218,15 +226,17 @@ def main():
     if a.pressure_part:
         print(json.dumps(pressure_part(a.cfl, a.grid, a.periods, a.case)))
         return
-    label = a.label or f"{a.model}_t{a.thickness:g}_cfl{a.cfl:g}" + (f"_{a.periods:g}T" if a.periods != 0.5 else "")
+    label = a.label or (f"{a.model}_t{a.thickness:g}_cfl{a.cfl:g}" + (f"_{a.periods:g}T" if a.periods != 0.5 else "")
+                        + ("_dtmax0.04" if a.case_dt_max else ""))
     info = {"plate_model": a.model, "thickness": a.thickness, "cfl": a.cfl, "periods": a.periods,
+            "dt_max": 0.04 if a.case_dt_max else 0.04 * a.cfl, "dt_max_scaled": not a.case_dt_max,
             "command": "python validation/beetle_half_stroke.py " + " ".join(sys.argv[1:]),
             "machine": f"{os.cpu_count()} cores", "load_average": round(os.getloadavg()[0], 2)}
     if a.analyse is None:
         run_dir = ROOT / "runs" / "beetle_half_stroke" / label
         run_dir.mkdir(parents=True, exist_ok=True)
         case = run_dir.parent / f"{label}.toml"
-        case.write_text(case_text(a.model, a.thickness, a.cfl, a.periods))
+        case.write_text(case_text(a.model, a.thickness, a.cfl, a.periods, not a.case_dt_max))
         t0 = time.time()
         subprocess.run(["ibm-solver", "-q", "run", str(case), "--out", str(run_dir)], check=True)
         info["wall_s_command"] = round(time.time() - t0, 1)
