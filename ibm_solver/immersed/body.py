@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-import itertools
 
 import numpy as np
 
@@ -33,21 +32,16 @@ class Body:
     def inertial_bounds(self, R: np.ndarray, x0: np.ndarray):
         """Inertial axis-aligned bounding box (lo, hi) of the body at pose (R, x0); +-inf on axes
         where the body does not end (an infinite extrusion mapped onto an inertial axis)."""
-        blo, bhi = self.shape.bounds()
-        lo = np.full(3, np.inf)
-        hi = np.full(3, -np.inf)
+        blo, bhi = (np.asarray(v, float) for v in self.shape.bounds())
         inf_axes = np.isinf(blo) | np.isinf(bhi)
-        fin_lo = np.where(inf_axes, 0.0, blo)
-        fin_hi = np.where(inf_axes, 0.0, bhi)
-        for corner in itertools.product(*zip(fin_lo, fin_hi)):
-            x = x0 + R @ np.asarray(corner)
-            lo = np.minimum(lo, x)
-            hi = np.maximum(hi, x)
-        for a in np.nonzero(inf_axes)[0]:
-            direction = R[:, a]
-            spread = np.abs(direction) > 1e-12
-            lo[spread] = -np.inf
-            hi[spread] = np.inf
+        blo, bhi = np.where(inf_axes, 0.0, blo), np.where(inf_axes, 0.0, bhi)
+        centre, half = 0.5 * (blo + bhi), 0.5 * (bhi - blo)
+        mid = x0 + R @ centre
+        reach = np.abs(R) @ half          # the box's half-extent along each inertial axis
+        lo, hi = mid - reach, mid + reach
+        spread = (np.abs(R[:, inf_axes]) > 1e-12).any(axis=1)
+        lo[spread] = -np.inf
+        hi[spread] = np.inf
         return lo, hi
 
     def velocity_at(self, x: np.ndarray, t: float) -> np.ndarray:

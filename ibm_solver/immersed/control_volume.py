@@ -38,6 +38,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import logging
 
+import numba as nb
 import numpy as np
 
 from ..ns.rk3 import N_SUBSTEPS, SUBSTEPS
@@ -76,19 +77,108 @@ class ForceRecord:
     layer_power: float = 0.0
 
 
-def _cross_with_axis(r: np.ndarray, comp: int, g: np.ndarray) -> np.ndarray:
-    """sum_p r_p x (e_comp g_p), r (n, 3), g (n,)."""
-    t = np.zeros(3)
-    if comp == 0:
-        t[1] = np.dot(r[:, 2], g)
-        t[2] = -np.dot(r[:, 1], g)
-    elif comp == 1:
-        t[0] = -np.dot(r[:, 2], g)
-        t[2] = np.dot(r[:, 0], g)
+#: the packed accumulator of one body and step: slices of the (PACKED + 4 n_strips,) float64 vector; the strips
+#: (n_strips, 3) and the strips' power (n_strips,) follow at PACKED
+FORCE, TORQUE, POWER = slice(0, 3), slice(3, 6), 6
+LINE_FORCE, LINE_TORQUE, LINE_POWER = slice(7, 10), slice(10, 13), 13
+LAYER_FORCE, LAYER_TORQUE, LAYER_POWER = slice(14, 17), slice(17, 20), 20
+PACKED = 21
+_NONE = np.zeros(0)     # an absent per-point array or strip list
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _accumulate(acc, c, dt, gamma, zeta, forcing, u_before, u_after, conv_now, conv_prev, volume, xyz, velocity,
+                centre, origin, span, edges, gp, normal, v_normal):
+    """acc (the packed accumulator, module constants) += one component's substep terms, in one pass over its
+    points.  Per point (arrays (npts,), xyz (npts, 3)): forcing f, u^{k-1}, u^k, N(u^{k-1}), N(u^{k-2}) (an
+    empty array: zero), the control volume, the position, the rigid velocity's component c.  centre: the
+    torque point (inertial); origin and span: the body origin and its span axis (inertial), for the strips
+    of body-frame Z ``edges`` (empty: none).  A sheet (gp not empty): its pressure term per point (per unit
+    volume), its unit normal (3,) and V . n per point; the pressure term is taken along the normal
+    (:meth:`ControlVolumeForces.add`)."""
+    n_strips = edges.size - 1
+    strips = acc[PACKED:PACKED + 3 * max(n_strips, 0)].reshape((max(n_strips, 0), 3))
+    strip_power = acc[PACKED + 3 * max(n_strips, 0):]
+    sheet = gp.size > 0
+    has_prev = conv_prev.size > 0 and zeta != 0.0
+    s_g = s_vg = s_gp = s_wn = s_wv = s_vgp = s_layer = s_vlayer = 0.0
+    m_g = np.zeros(3)
+    m_gp = np.zeros(3)
+    m_wn = np.zeros(3)
+    m_layer = np.zeros(3)
+    wn_strips = np.zeros(max(n_strips, 0))
+    for p in range(forcing.size):
+        momentum = (u_after[p] - u_before[p]) / dt + gamma * conv_now[p]
+        if has_prev:
+            momentum += zeta * conv_prev[p]
+        g = (momentum - forcing[p]) * volume[p]
+        gpv = wn = layer = 0.0
+        if sheet:
+            gpv = gp[p] * volume[p]
+            g -= gpv
+            wn = gpv * normal[c]
+            layer = momentum * volume[p]
+            s_gp += gpv
+            s_wn += wn
+            s_wv += wn * v_normal[p]
+            s_vgp += velocity[p] * gpv
+            s_layer += layer
+            s_vlayer += velocity[p] * layer
+        s_g += g
+        s_vg += velocity[p] * g
+        for a in range(3):
+            r = xyz[p, a] - centre[a]
+            m_g[a] += r * g
+            if sheet:
+                m_gp[a] += r * gpv
+                m_wn[a] += r * wn
+                m_layer[a] += r * layer
+        if n_strips > 0:
+            zb = ((xyz[p, 0] - origin[0]) * span[0] + (xyz[p, 1] - origin[1]) * span[1]
+                  + (xyz[p, 2] - origin[2]) * span[2])
+            s = np.searchsorted(edges, zb, side="right") - 1
+            if 0 <= s < n_strips:
+                strips[s, c] += g
+                strip_power[s] -= velocity[p] * g
+                if sheet:
+                    wn_strips[s] += wn
+                    strip_power[s] -= wn * v_normal[p]
+    acc[c] += s_g
+    acc[POWER] -= s_vg
+    _add_cross_with_axis(acc, 3, m_g, c, 1.0)
+    if sheet:
+        torque_n = np.array([m_wn[1] * normal[2] - m_wn[2] * normal[1], m_wn[2] * normal[0] - m_wn[0] * normal[2],
+                             m_wn[0] * normal[1] - m_wn[1] * normal[0]])
+        for a in range(3):
+            acc[a] += normal[a] * s_wn                      # the pressure along the normal
+            acc[3 + a] += torque_n[a]
+            acc[7 + a] -= normal[a] * s_wn                  # the line terms: along e_c less the normal part
+            acc[10 + a] -= torque_n[a]
+        acc[POWER] -= s_wv
+        acc[7 + c] += s_gp
+        _add_cross_with_axis(acc, 10, m_gp, c, 1.0)
+        acc[LINE_POWER] += -s_vgp + s_wv
+        acc[14 + c] -= s_layer
+        _add_cross_with_axis(acc, 17, m_layer, c, -1.0)
+        acc[LAYER_POWER] += s_vlayer
+        for s in range(max(n_strips, 0)):
+            for a in range(3):
+                strips[s, a] += wn_strips[s] * normal[a]
+
+
+@nb.njit(inline="always", cache=True, error_model="numpy")
+def _add_cross_with_axis(acc, at, moment, c, sign):
+    """acc[at:at + 3] += sign (moment x e_c): the torque of forces along e_c with first moments ``moment``
+    (sum_p r_p g_p)."""
+    if c == 0:
+        acc[at + 1] += sign * moment[2]
+        acc[at + 2] -= sign * moment[1]
+    elif c == 1:
+        acc[at] -= sign * moment[2]
+        acc[at + 2] += sign * moment[0]
     else:
-        t[0] = np.dot(r[:, 1], g)
-        t[1] = -np.dot(r[:, 0], g)
-    return t
+        acc[at] += sign * moment[1]
+        acc[at + 1] -= sign * moment[0]
 
 
 class ControlVolumeForces:
@@ -107,15 +197,10 @@ class ControlVolumeForces:
         self._acc = [self._new_acc(b) for b in self.bodies]
 
     @staticmethod
-    def _new_acc(body) -> ForceRecord:
-        """A zero record of ``body`` to accumulate a step's integrals in (its t and step are set when the
-        step closes)."""
-        acc = ForceRecord(body.name, 0.0, 0, np.zeros(3), np.zeros(3), 0.0)
-        if body.strip_edges is not None:
-            n = len(body.strip_edges) - 1
-            acc.strips = np.zeros((n, 3))
-            acc.strip_power = np.zeros(n)
-        return acc
+    def _new_acc(body) -> np.ndarray:
+        """A zero packed accumulator of ``body`` (module constants) for a step's integrals."""
+        n = 0 if body.strip_edges is None else len(body.strip_edges) - 1
+        return np.zeros(PACKED + 4 * n)
 
     def add(self, k: int, ib: int, points, forcing: np.ndarray, u_before: np.ndarray,
             u_after: np.ndarray, conv_now: np.ndarray, conv_prev: np.ndarray | None, dt: float,
@@ -126,73 +211,33 @@ class ControlVolumeForces:
         N(u^{k-1}), N(u^{k-2}) (None: zero).  ``pose`` = (R, x0) at the substep's time.
         ``sheet_pressure`` (a sheet only; None: none): ``(g_p, normal, v_normal)`` with g_p the pressure
         term per point (-2 alpha_k G_c p^k, per unit volume), the sheet's unit normal (3,) and V . n per
-        point: the pressure term is taken along the normal, and the layer terms are recorded (module doc)."""
+        point: the pressure term is taken along the normal, and the line and layer terms are recorded
+        (module doc)."""
         if points.size == 0:
             return
         body = self.bodies[ib]
-        acc = self._acc[ib]
-        gamma, zeta = SUBSTEPS[k].gamma, SUBSTEPS[k].zeta
-        momentum = (u_after - u_before) / dt + gamma * conv_now
-        if conv_prev is not None and zeta != 0.0:
-            momentum += zeta * conv_prev
-        g = momentum - forcing
-        g *= points.volume
-        c = points.comp
         R, x0 = pose
-        tp = np.zeros(3) if body.torque_point is None else np.asarray(body.torque_point, float)
-        r = points.xyz - (x0 + R @ tp)
-        if sheet_pressure is not None:
-            gp, normal, v_normal = sheet_pressure
-            gp = gp * points.volume        # the pressure term along e_c, per point
-            g -= gp
-            wn = gp * normal[c]            # its projection on the normal: wn n per point
-            along_c = np.zeros(3)
-            along_c[c] = gp.sum()
-            force_n = normal * wn.sum()
-            torque_n = np.cross(wn @ r, normal)
-            power_n = -float(np.dot(wn, v_normal))
-            acc.force += force_n
-            acc.torque += torque_n
-            acc.power += power_n
-            acc.line_force += along_c - force_n
-            acc.line_torque += _cross_with_axis(r, c, gp) - torque_n
-            acc.line_power += -float(np.dot(points.body_velocity, gp)) - power_n
-            layer = momentum * points.volume
-            acc.layer_force[c] -= layer.sum()
-            acc.layer_torque -= _cross_with_axis(r, c, layer)
-            acc.layer_power += float(np.dot(points.body_velocity, layer))
-        acc.force[c] += g.sum()
-        acc.power -= float(np.dot(points.body_velocity, g))
-        acc.torque += _cross_with_axis(r, c, g)
-        if acc.strips is not None:
-            zb = (points.xyz - x0) @ R[:, 2]
-            edges = np.asarray(body.strip_edges, float)
-            idx = np.searchsorted(edges, zb, side="right") - 1
-            ok = (idx >= 0) & (idx < len(edges) - 1)
-            n = len(edges) - 1
-            acc.strips[:, c] += np.bincount(idx[ok], weights=g[ok], minlength=n)
-            acc.strip_power -= np.bincount(idx[ok], weights=(points.body_velocity * g)[ok], minlength=n)
-            if sheet_pressure is not None:
-                acc.strips += np.outer(np.bincount(idx[ok], weights=wn[ok], minlength=n), normal)
-                acc.strip_power -= np.bincount(idx[ok], weights=(wn * v_normal)[ok], minlength=n)
+        centre = x0 if body.torque_point is None else x0 + R @ np.asarray(body.torque_point, float)
+        edges = _NONE if body.strip_edges is None else np.asarray(body.strip_edges, float)
+        gp, normal, v_normal = (_NONE, _NONE, _NONE) if sheet_pressure is None else sheet_pressure
+        _accumulate(self._acc[ib], points.comp, dt, SUBSTEPS[k].gamma, SUBSTEPS[k].zeta, forcing, u_before,
+                    u_after, conv_now, _NONE if conv_prev is None else conv_prev, points.volume, points.xyz,
+                    points.body_velocity, np.asarray(centre, float), np.asarray(x0, float),
+                    np.ascontiguousarray(R[:, 2]), edges, gp, np.ascontiguousarray(normal, float), v_normal)
 
     def finish_step(self, t: float, step: int) -> list[ForceRecord]:
         """Close the step: global sums, records; reset the accumulators."""
         records = []
         for ib, body in enumerate(self.bodies):
-            acc = self._acc[ib]
-            packed = np.concatenate([acc.force, acc.torque, [acc.power], acc.line_force, acc.line_torque,
-                                     [acc.line_power], acc.layer_force, acc.layer_torque, [acc.layer_power]]
-                                    + ([acc.strips.ravel(), acc.strip_power] if acc.strips is not None else []))
-            packed = np.asarray(self.reduce(packed), dtype=float)
-            rec = ForceRecord(body.name, t, step, packed[0:3].copy(), packed[3:6].copy(), float(packed[6]),
-                              line_force=packed[7:10].copy(), line_torque=packed[10:13].copy(),
-                              line_power=float(packed[13]), layer_force=packed[14:17].copy(),
-                              layer_torque=packed[17:20].copy(), layer_power=float(packed[20]))
-            if acc.strips is not None:
-                n = acc.strips.shape[0]
-                rec.strips = packed[21:21 + 3 * n].reshape(n, 3).copy()
-                rec.strip_power = packed[21 + 3 * n:].copy()
+            packed = np.asarray(self.reduce(self._acc[ib]), dtype=float)
+            rec = ForceRecord(body.name, t, step, packed[FORCE].copy(), packed[TORQUE].copy(), float(packed[POWER]),
+                              line_force=packed[LINE_FORCE].copy(), line_torque=packed[LINE_TORQUE].copy(),
+                              line_power=float(packed[LINE_POWER]), layer_force=packed[LAYER_FORCE].copy(),
+                              layer_torque=packed[LAYER_TORQUE].copy(), layer_power=float(packed[LAYER_POWER]))
+            if body.strip_edges is not None:
+                n = len(body.strip_edges) - 1
+                rec.strips = packed[PACKED:PACKED + 3 * n].reshape(n, 3).copy()
+                rec.strip_power = packed[PACKED + 3 * n:].copy()
             records.append(rec)
             self.history[body.name].append(rec)
             self._acc[ib] = self._new_acc(body)

@@ -211,6 +211,25 @@ def face_pressure_gradient(p, comp, ijk, face_spacing):
 
 
 @numba.njit(cache=True, error_model="numpy")
+def values_at(a, ijk, offset):
+    """a[ijk - offset] at each point: a 3D field, ijk (npts, 3) the points' halo-layout array indices, offset 0
+    for a field in halo layout and 1 for one in interior layout."""
+    out = np.empty(ijk.shape[0])
+    for q in range(ijk.shape[0]):
+        out[q] = a[ijk[q, 0] - offset, ijk[q, 1] - offset, ijk[q, 2] - offset]
+    return out
+
+
+@numba.njit(cache=True, error_model="numpy")
+def linear_in_position(xyz, x0, w, c0):
+    """c0 + (xyz[q] - x0) . w at each point q: xyz (npts, 3) positions, x0 and w (3,)."""
+    out = np.empty(xyz.shape[0])
+    for q in range(xyz.shape[0]):
+        out[q] = c0 + ((xyz[q, 0] - x0[0]) * w[0] + (xyz[q, 1] - x0[1]) * w[1] + (xyz[q, 2] - x0[2]) * w[2])
+    return out
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _strictly_increasing(a):
     for m in range(1, a.size):
         if a[m] <= a[m - 1]:

@@ -29,8 +29,8 @@ from .regularized import RegularizedPlate
 from .shapes import KIND_MEMBRANE, KIND_SHEET
 from ..ns.rk3 import SUBSTEPS
 from .kernels import (apply_targets, clear_cells, clear_mask, collect_first_cells, collect_source_cells,
-                      count_missing, cut_cell_totals, face_pressure_gradient, mark_cut_cells, scatter_mass_source,
-                      scatter_mass_source_in_cut, shift_and_clear_cut_cells)
+                      count_missing, cut_cell_totals, face_pressure_gradient, linear_in_position, mark_cut_cells,
+                      scatter_mass_source, scatter_mass_source_in_cut, shift_and_clear_cut_cells, values_at)
 
 logger = logging.getLogger(__name__)
 
@@ -283,7 +283,7 @@ class Kim2001Forcing:
         # V . n = v0 . n + (omega x (x - x0)) . n = v0 . n + (x - x0) . (n x omega)
         n_cross_om = np.array([normal[1] * om[2] - normal[2] * om[1], normal[2] * om[0] - normal[0] * om[2],
                                normal[0] * om[1] - normal[1] * om[0]])   # n x omega (np.cross costs more)
-        v_normal = float(v0 @ normal) + (pts.xyz - x0) @ n_cross_om
+        v_normal = linear_in_position(pts.xyz, x0, n_cross_om, float(v0 @ normal))
         return gp, normal, v_normal
 
     # -- diagnostics -------------------------------------------------------------------------
@@ -384,12 +384,7 @@ def _gather(conv, comp: int, pts, halo_shape) -> np.ndarray:
     """Values of the convection term of component ``comp`` at the points (zeros if None).
     ``conv`` is a tuple/list of three arrays (or None); each is in halo layout (``halo_shape``)
     or in interior layout (offset by the halo)."""
-    if conv is None:
+    if conv is None or conv[comp] is None:
         return np.zeros(pts.size)
     arr = conv[comp]
-    if arr is None:
-        return np.zeros(pts.size)
-    i, j, k = pts.ijk[:, 0], pts.ijk[:, 1], pts.ijk[:, 2]
-    if arr.shape == tuple(halo_shape):
-        return arr[i, j, k]
-    return arr[i - 1, j - 1, k - 1]
+    return values_at(arr, pts.ijk, 0 if arr.shape == tuple(halo_shape) else 1)
