@@ -77,11 +77,11 @@ class ForceRecord:
     layer_power: float = 0.0
 
 
-#: the packed accumulator of one body and step: slices of the (PACKED + 4 n_strips,) float64 vector; the strips
-#: (n_strips, 3) and the strips' power (n_strips,) follow at PACKED
-FORCE, TORQUE, POWER = slice(0, 3), slice(3, 6), 6
-LINE_FORCE, LINE_TORQUE, LINE_POWER = slice(7, 10), slice(10, 13), 13
-LAYER_FORCE, LAYER_TORQUE, LAYER_POWER = slice(14, 17), slice(17, 20), 20
+#: the packed accumulator of one body and step, a (PACKED + 4 n_strips,) float64 vector: the first index of each
+#: 3-vector and the index of each power; the strips (n_strips, 3) and the strips' power (n_strips,) follow at PACKED
+FORCE0, TORQUE0, POWER = 0, 3, 6
+LINE_FORCE0, LINE_TORQUE0, LINE_POWER = 7, 10, 13
+LAYER_FORCE0, LAYER_TORQUE0, LAYER_POWER = 14, 17, 20
 PACKED = 21
 _NONE = np.zeros(0)     # an absent per-point array or strip list
 
@@ -143,23 +143,23 @@ def _accumulate(acc, c, dt, gamma, zeta, forcing, u_before, u_after, conv_now, c
                 if sheet:
                     wn_strips[s] += wn
                     strip_power[s] -= wn * v_normal[p]
-    acc[c] += s_g
+    acc[FORCE0 + c] += s_g
     acc[POWER] -= s_vg
-    _add_cross_with_axis(acc, 3, m_g, c, 1.0)
+    _add_cross_with_axis(acc, TORQUE0, m_g, c, 1.0)
     if sheet:
         torque_n = np.array([m_wn[1] * normal[2] - m_wn[2] * normal[1], m_wn[2] * normal[0] - m_wn[0] * normal[2],
                              m_wn[0] * normal[1] - m_wn[1] * normal[0]])
         for a in range(3):
-            acc[a] += normal[a] * s_wn                      # the pressure along the normal
-            acc[3 + a] += torque_n[a]
-            acc[7 + a] -= normal[a] * s_wn                  # the line terms: along e_c less the normal part
-            acc[10 + a] -= torque_n[a]
+            acc[FORCE0 + a] += normal[a] * s_wn             # the pressure along the normal
+            acc[TORQUE0 + a] += torque_n[a]
+            acc[LINE_FORCE0 + a] -= normal[a] * s_wn        # the line terms: along e_c less the normal part
+            acc[LINE_TORQUE0 + a] -= torque_n[a]
         acc[POWER] -= s_wv
-        acc[7 + c] += s_gp
-        _add_cross_with_axis(acc, 10, m_gp, c, 1.0)
+        acc[LINE_FORCE0 + c] += s_gp
+        _add_cross_with_axis(acc, LINE_TORQUE0, m_gp, c, 1.0)
         acc[LINE_POWER] += -s_vgp + s_wv
-        acc[14 + c] -= s_layer
-        _add_cross_with_axis(acc, 17, m_layer, c, -1.0)
+        acc[LAYER_FORCE0 + c] -= s_layer
+        _add_cross_with_axis(acc, LAYER_TORQUE0, m_layer, c, -1.0)
         acc[LAYER_POWER] += s_vlayer
         for s in range(max(n_strips, 0)):
             for a in range(3):
@@ -230,10 +230,13 @@ class ControlVolumeForces:
         records = []
         for ib, body in enumerate(self.bodies):
             packed = np.asarray(self.reduce(self._acc[ib]), dtype=float)
-            rec = ForceRecord(body.name, t, step, packed[FORCE].copy(), packed[TORQUE].copy(), float(packed[POWER]),
-                              line_force=packed[LINE_FORCE].copy(), line_torque=packed[LINE_TORQUE].copy(),
-                              line_power=float(packed[LINE_POWER]), layer_force=packed[LAYER_FORCE].copy(),
-                              layer_torque=packed[LAYER_TORQUE].copy(), layer_power=float(packed[LAYER_POWER]))
+            def vector(first):
+                return packed[first:first + 3].copy()
+
+            rec = ForceRecord(body.name, t, step, vector(FORCE0), vector(TORQUE0), float(packed[POWER]),
+                              line_force=vector(LINE_FORCE0), line_torque=vector(LINE_TORQUE0),
+                              line_power=float(packed[LINE_POWER]), layer_force=vector(LAYER_FORCE0),
+                              layer_torque=vector(LAYER_TORQUE0), layer_power=float(packed[LAYER_POWER]))
             if body.strip_edges is not None:
                 n = len(body.strip_edges) - 1
                 rec.strips = packed[PACKED:PACKED + 3 * n].reshape(n, 3).copy()
