@@ -228,15 +228,16 @@ def main():
         return
     label = a.label or (f"{a.model}_t{a.thickness:g}_cfl{a.cfl:g}" + (f"_{a.periods:g}T" if a.periods != 0.5 else "")
                         + ("_dtmax0.04" if a.case_dt_max else ""))
+    text = case_text(a.model, a.thickness, a.cfl, a.periods, not a.case_dt_max)
     info = {"plate_model": a.model, "thickness": a.thickness, "cfl": a.cfl, "periods": a.periods,
-            "dt_max": 0.04 if a.case_dt_max else 0.04 * a.cfl, "dt_max_scaled": not a.case_dt_max,
+            "dt_max": tomllib.loads(text)["time"]["dt_max"], "dt_max_scaled": not a.case_dt_max,
             "command": "python validation/beetle_half_stroke.py " + " ".join(sys.argv[1:]),
             "machine": f"{os.cpu_count()} cores", "load_average": round(os.getloadavg()[0], 2)}
     if a.analyse is None:
         run_dir = ROOT / "runs" / "beetle_half_stroke" / label
         run_dir.mkdir(parents=True, exist_ok=True)
         case = run_dir.parent / f"{label}.toml"
-        case.write_text(case_text(a.model, a.thickness, a.cfl, a.periods, not a.case_dt_max))
+        case.write_text(text)
         t0 = time.time()
         subprocess.run(["ibm-solver", "-q", "run", str(case), "--out", str(run_dir)], check=True)
         info["wall_s_command"] = round(time.time() - t0, 1)

@@ -96,9 +96,9 @@ def _accumulate(acc, c, dt, gamma, zeta, forcing, u_before, u_after, conv_now, c
     of body-frame Z ``edges`` (empty: none).  A sheet (gp not empty): its pressure term per point (per unit
     volume), its unit normal (3,) and V . n per point; the pressure term is taken along the normal
     (:meth:`ControlVolumeForces.add`)."""
-    n_strips = edges.size - 1
-    strips = acc[PACKED:PACKED + 3 * max(n_strips, 0)].reshape((max(n_strips, 0), 3))
-    strip_power = acc[PACKED + 3 * max(n_strips, 0):]
+    n_strips = max(edges.size - 1, 0)
+    strips = acc[PACKED:PACKED + 3 * n_strips].reshape((n_strips, 3))
+    strip_power = acc[PACKED + 3 * n_strips:]
     sheet = gp.size > 0
     has_prev = conv_prev.size > 0 and zeta != 0.0
     s_g = s_vg = s_gp = s_wn = s_wv = s_vgp = s_layer = s_vlayer = 0.0
@@ -106,7 +106,7 @@ def _accumulate(acc, c, dt, gamma, zeta, forcing, u_before, u_after, conv_now, c
     m_gp = np.zeros(3)
     m_wn = np.zeros(3)
     m_layer = np.zeros(3)
-    wn_strips = np.zeros(max(n_strips, 0))
+    wn_strips = np.zeros(n_strips)
     for p in range(forcing.size):
         momentum = (u_after[p] - u_before[p]) / dt + gamma * conv_now[p]
         if has_prev:
@@ -161,7 +161,7 @@ def _accumulate(acc, c, dt, gamma, zeta, forcing, u_before, u_after, conv_now, c
         acc[LAYER_FORCE0 + c] -= s_layer
         _add_cross_with_axis(acc, LAYER_TORQUE0, m_layer, c, -1.0)
         acc[LAYER_POWER] += s_vlayer
-        for s in range(max(n_strips, 0)):
+        for s in range(n_strips):
             for a in range(3):
                 strips[s, a] += wn_strips[s] * normal[a]
 
@@ -194,6 +194,8 @@ class ControlVolumeForces:
         self.reduce = reduce if reduce is not None else (lambda x: x)
         self.history: dict[str, list[ForceRecord]] = {b.name: [] for b in self.bodies}
         self.last_records: list[ForceRecord] = []   # the records of the last finished step, in body order
+        # each body's strip edges (body-frame Z, float64; empty: no strips)
+        self._edges = [_NONE if b.strip_edges is None else np.asarray(b.strip_edges, float) for b in self.bodies]
         self._acc = [self._new_acc(b) for b in self.bodies]
 
     @staticmethod
@@ -218,12 +220,11 @@ class ControlVolumeForces:
         body = self.bodies[ib]
         R, x0 = pose
         centre = x0 if body.torque_point is None else x0 + R @ np.asarray(body.torque_point, float)
-        edges = _NONE if body.strip_edges is None else np.asarray(body.strip_edges, float)
         gp, normal, v_normal = (_NONE, _NONE, _NONE) if sheet_pressure is None else sheet_pressure
         _accumulate(self._acc[ib], points.comp, dt, SUBSTEPS[k].gamma, SUBSTEPS[k].zeta, forcing, u_before,
                     u_after, conv_now, _NONE if conv_prev is None else conv_prev, points.volume, points.xyz,
                     points.body_velocity, np.asarray(centre, float), np.asarray(x0, float),
-                    np.ascontiguousarray(R[:, 2]), edges, gp, np.ascontiguousarray(normal, float), v_normal)
+                    np.ascontiguousarray(R[:, 2]), self._edges[ib], gp, np.ascontiguousarray(normal, float), v_normal)
 
     def finish_step(self, t: float, step: int) -> list[ForceRecord]:
         """Close the step: global sums, records; reset the accumulators."""
