@@ -297,7 +297,8 @@ class Simulation:
                            "[time] cfl keeps the convection within the RK3 limit", cfl, dt, CFL_FIXED_DT_LIMIT,
                            self.state.step, self.state.t)
 
-    def _guard(self, dt: float, cfl: float, kinetic_energy: float, max_div: float | None = None) -> None:
+    def _guard(self, dt: float, cfl: float, kinetic_energy: float, pressure_sum: float,
+               max_div: float | None = None) -> None:
         """DivergenceError (summary status "diverged", no output of this state) when the state just
         reached fails a guard: NaN/inf, CFL runaway, an adaptive dt below ``dt_floor`` x the mean dt,
         max|div u - q| above ``max_divergence`` (when computed this step), the kinetic energy above its
@@ -306,7 +307,7 @@ class Simulation:
         mean_dt = (self.state.t - self.t_start) / max(self.steps_this_run, 1)
         if not (math.isfinite(kinetic_energy) and math.isfinite(cfl)):
             reason = "the velocity field holds NaN or infinite values"
-        elif not math.isfinite(self.decomposition.allreduce_sum(float(np.sum(self.state.p[1:-1, 1:-1, 1:-1])))):
+        elif not math.isfinite(pressure_sum):
             reason = "the pressure field holds NaN or infinite values"
         elif self.time_cfg["adaptive"] and cfl > max(CFL_RUNAWAY_FACTOR * self.cfl_target, CFL_FIXED_DT_LIMIT):
             reason = (f"CFL = {cfl:.3g} ran away above {CFL_RUNAWAY_FACTOR:g} x the target {self.cfl_target:g} "
@@ -368,17 +369,17 @@ class Simulation:
                     self.state.step += 1
                     self.state.t += dt
                 self.steps_this_run += 1
-                rate = self.stepper.convective_rate(self.state)   # reused by the next choose_dt
-                self._rate_cache = {(self.state.step, self.state.t): rate}
-                cfl = dt * rate
-                kinetic_energy = self.stepper.kinetic_energy(self.state)
+                checks = self.stepper.end_of_step(self.state)
+                self._rate_cache = {(self.state.step, self.state.t): checks.convective_rate}  # for choose_dt
+                cfl = dt * checks.convective_rate
+                kinetic_energy = checks.kinetic_energy
                 row_due = self.state.step % out["every"] == 0
                 checkpoint_due = bool(
                     (out["checkpoint_every"] and self.state.step % out["checkpoint_every"] == 0)
                     or (out["checkpoint_wall_s"] and self._wall_due(time.perf_counter() - last_checkpoint_wall,
                                                                     out["checkpoint_wall_s"])))
-                max_div = self.stepper.max_divergence(self.state) if row_due or checkpoint_due else None
-                self._guard(dt, cfl, kinetic_energy, max_div)   # nothing of a failing state is recorded
+                max_div = checks.max_divergence if row_due or checkpoint_due else None
+                self._guard(dt, cfl, kinetic_energy, checks.pressure_sum, max_div)   # nothing of a failing state is recorded
                 for obs in self.observers:
                     obs.on_step(self, dt)
                 self.dt_prev = dt

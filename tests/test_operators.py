@@ -119,6 +119,17 @@ def test_poisson_operator_equals_divergence_of_gradient_with_closed_faces():
     np.testing.assert_allclose(p[1:-1, 1:-1, 1:-1], phi[1:-1, 1:-1, 1:-1] - 0.3 * direct, rtol=1e-12, atol=1e-9)
 
 
+def end_of_step(s, q, grid, closed):
+    """ops.end_of_step_sums of state ``s`` with the faces of a whole domain with ``closed`` ends."""
+    sp = spacing(grid)
+    weights = [ops.owned_face_weights(sp[2 * a], sp[2 * a + 1], 0 if closed[2 * a] else 1, grid.shape[a],
+                                      closed[2 * a], closed[2 * a + 1]) for a in range(3)]
+    out = np.zeros(4)
+    ops.end_of_step_sums(s.u, s.v, s.w, s.p, q, grid.x.cell_width, grid.y.cell_width, grid.z.cell_width,
+                         *weights, out)
+    return out
+
+
 def test_diagnostics_cfl_rate_kinetic_energy_and_divergence():
     nodes = np.linspace(0.0, 2.0, 9)
     grid = make_grid(nodes, np.linspace(0.0, 1.0, 5), periodic=(True, True, True))
@@ -128,13 +139,44 @@ def test_diagnostics_cfl_rate_kinetic_energy_and_divergence():
     dx, dy = 0.25, 0.25
     rate = ops.max_convective_rate(s.u, s.v, s.w, grid.x.cell_width, grid.y.cell_width, grid.z.cell_width)
     assert rate == pytest.approx(1.5 / dx + 0.5 / dy)
-    ke = ops.kinetic_energy_sum(s.u, s.v, s.w, *spacing(grid), (1, 1, 1), grid.shape, (False,) * 3, (False,) * 3)
-    assert ke == pytest.approx(0.5 * (1.5 ** 2 + 0.5 ** 2) * 2.0 * 1.0 * 1.0)
     q = np.zeros(grid.shape)
     q[3, 2, 0] = 0.25
+    checks = end_of_step(s, q, grid, (False,) * 6)
+    assert checks[ops.END_OF_STEP_ENERGY] == pytest.approx(0.5 * (1.5 ** 2 + 0.5 ** 2) * 2.0 * 1.0 * 1.0)
+    assert checks[ops.END_OF_STEP_RATE] == rate
     div = ops.max_abs_divergence_minus_source(s.u, s.v, s.w, q, grid.x.cell_width, grid.y.cell_width,
                                               grid.z.cell_width)
-    assert div == pytest.approx(0.25)
+    assert div == pytest.approx(0.25) and checks[ops.END_OF_STEP_DIVERGENCE] == div
+
+
+@pytest.mark.parametrize("closed", [(True,) * 6, (False, True, True, False, False, False), (True, False) * 3])
+def test_end_of_step_sums_equal_the_single_checks_and_face_volume_sums(closed):
+    grid = make_grid(random_nodes(7, 11), random_nodes(6, 12), random_nodes(5, 13), periodic=(False,) * 3)
+    rng = np.random.default_rng(3)
+    s = FlowState.zeros(grid)
+    for a in (s.u, s.v, s.w, s.p):
+        a[:] = rng.standard_normal(a.shape)
+    q = rng.standard_normal(grid.shape)
+    checks = end_of_step(s, q, grid, closed)
+    dc = [ax.cell_width for ax in grid.axes]
+    assert checks[ops.END_OF_STEP_RATE] == ops.max_convective_rate(s.u, s.v, s.w, *dc)
+    assert checks[ops.END_OF_STEP_DIVERGENCE] == ops.max_abs_divergence_minus_source(s.u, s.v, s.w, q, *dc)
+    np.testing.assert_allclose(checks[ops.END_OF_STEP_PRESSURE], s.p[1:-1, 1:-1, 1:-1].sum(), rtol=1e-13)
+    # kinetic energy: u^2 times each face's control volume, face by face (faces 0..n of the normal axis;
+    # face 0 and n only where that end is closed, with half a cell there)
+    energy = 0.0
+    for c, field in enumerate((s.u, s.v, s.w)):
+        ax = grid.axes[c]
+        n = ax.n
+        lengths = ax.face_spacing[:n + 1].copy()
+        lengths[0] = 0.5 * ax.cell_width[1] if closed[2 * c] else 0.0
+        if closed[2 * c + 1]:
+            lengths[n] = 0.5 * ax.cell_width[n]
+        widths = [grid.axes[b].cell_width[1:-1] if b != c else lengths for b in range(3)]
+        volume = widths[0][:, None, None] * widths[1][None, :, None] * widths[2][None, None, :]
+        index = tuple(slice(0, grid.axes[b].n + 1) if b == c else slice(1, -1) for b in range(3))
+        energy += 0.5 * np.sum(field[index] ** 2 * volume)
+    np.testing.assert_allclose(checks[ops.END_OF_STEP_ENERGY], energy, rtol=1e-13)
 
 
 def test_axis_metrics_rows_and_closed_faces():

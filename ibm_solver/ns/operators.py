@@ -511,75 +511,152 @@ def pressure_update_at_centres(p, phi, dcx, dfx, dcy, dfy, dcz, dfz, closed, coe
 # diagnostics (local block; the caller reduces over ranks)
 # ----------------------------------------------------------------------------------------------
 
+@numba.njit(inline="always", **_JIT)
+def _divergence_minus_source(u, v, w, q, dcx, dcy, dcz, i, j, k):
+    """D u - q at interior centre (i, j, k) (1/time); ``q`` interior-indexed (nx, ny, nz)."""
+    return ((u[i, j, k] - u[i - 1, j, k]) / dcx[i] + (v[i, j, k] - v[i, j - 1, k]) / dcy[j]
+            + (w[i, j, k] - w[i, j, k - 1]) / dcz[k]) - q[i - 1, j - 1, k - 1]
+
+
+@numba.njit(inline="always", **_JIT)
+def _convective_rate(u, v, w, rdx, rdy, rdz, i, j, k):
+    """|u|/dx + |v|/dy + |w|/dz of cell (i, j, k) (1/time), each |.| the larger magnitude of the cell's
+    two faces of that component (conservative); ``rdx``, ``rdy``, ``rdz``: the cell's reciprocal widths."""
+    return (max(abs(u[i - 1, j, k]), abs(u[i, j, k])) * rdx
+            + max(abs(v[i, j - 1, k]), abs(v[i, j, k])) * rdy
+            + max(abs(w[i, j, k - 1]), abs(w[i, j, k])) * rdz)
+
+
 @numba.njit(**_PJIT)
 def max_abs_divergence_minus_source(u, v, w, q, dcx, dcy, dcz):
     """max over interior centres of |D u - q|; ``q`` interior shape (nx, ny, nz) (zeros: no bodies)."""
     nx, ny, nz = q.shape
     row = np.zeros(nx)
     for i in numba.prange(1, nx + 1):
+        line = np.empty(nz + 1)
         m = 0.0
         for j in range(1, ny + 1):
             for k in range(1, nz + 1):
-                d = ((u[i, j, k] - u[i - 1, j, k]) / dcx[i] + (v[i, j, k] - v[i, j - 1, k]) / dcy[j]
-                     + (w[i, j, k] - w[i, j, k - 1]) / dcz[k]) - q[i - 1, j - 1, k - 1]
-                m = max(m, abs(d))
+                line[k] = abs(_divergence_minus_source(u, v, w, q, dcx, dcy, dcz, i, j, k))
+            for k in range(1, nz + 1):
+                m = max(m, line[k])
         row[i - 1] = m
     return row.max() if nx > 0 else 0.0
 
 
 @numba.njit(**_PJIT)
 def max_convective_rate(u, v, w, dcx, dcy, dcz):
-    """max over interior cells of |u|/dx + |v|/dy + |w|/dz (1/time; times dt gives the CFL number).
-
-    Each |.| is the larger magnitude of the two faces bounding the cell (conservative)."""
+    """max over interior cells of |u|/dx + |v|/dy + |w|/dz (1/time; times dt gives the CFL number)."""
     nx, ny, nz = u.shape[0] - 2, u.shape[1] - 2, u.shape[2] - 2
     row = np.zeros(nx)
     rdz = 1.0 / dcz
     for i in numba.prange(1, nx + 1):
+        line = np.empty(nz + 1)   # one line's rates: a loop without a reduction vectorizes
         m = 0.0
         rdx = 1.0 / dcx[i]
         for j in range(1, ny + 1):
             rdy = 1.0 / dcy[j]
             for k in range(1, nz + 1):
-                r = (max(abs(u[i - 1, j, k]), abs(u[i, j, k])) * rdx
-                     + max(abs(v[i, j - 1, k]), abs(v[i, j, k])) * rdy
-                     + max(abs(w[i, j, k - 1]), abs(w[i, j, k])) * rdz[k])
-                m = max(m, r)
+                line[k] = _convective_rate(u, v, w, rdx, rdy, rdz[k], i, j, k)
+            for k in range(1, nz + 1):
+                m = max(m, line[k])
         row[i - 1] = m
     return row.max() if nx > 0 else 0.0
 
 
-@numba.njit(inline="always", **_JIT)
-def _face_weight(i, lo, hi, dc, df, half_lo, half_hi):
-    """Control length of face i: df[i] inside, half a cell at a physical boundary face."""
-    if half_lo and i == lo:
-        return 0.5 * dc[i + 1]
-    if half_hi and i == hi:
-        return 0.5 * dc[i]
-    return df[i]
+def owned_face_weights(dc: np.ndarray, df: np.ndarray, lo: int, hi: int, half_lo: bool, half_hi: bool) -> np.ndarray:
+    """Control length of each face 0..n of one local axis for the kinetic energy (length): ``df[i]`` for
+    the faces ``lo..hi`` this block owns, half a cell (``dc`` of the one cell inside) at a physical
+    boundary face (``half_lo``: face ``lo``, ``half_hi``: face ``hi``), zero for faces it does not own."""
+    n = len(dc) - 2
+    weights = np.zeros(n + 1)
+    weights[lo:hi + 1] = df[lo:hi + 1]
+    if half_lo:
+        weights[lo] = 0.5 * dc[lo + 1]
+    if half_hi:
+        weights[hi] = 0.5 * dc[hi]
+    return weights
+
+
+@numba.njit(fastmath={"reassoc"}, **_JIT)
+def _weighted_square_sum(a, i, j, weight, nz):
+    """sum over k = 1..nz of a[i, j, k]^2 weight[k] (summed in any order: vectorized)."""
+    s = 0.0
+    for k in range(1, nz + 1):
+        s += a[i, j, k] ** 2 * weight[k]
+    return s
+
+
+@numba.njit(fastmath={"reassoc"}, **_JIT)
+def _line_sum(a, i, j, nz):
+    """sum over k = 1..nz of a[i, j, k] (summed in any order: vectorized)."""
+    s = 0.0
+    for k in range(1, nz + 1):
+        s += a[i, j, k]
+    return s
+
+
+END_OF_STEP_RATE, END_OF_STEP_DIVERGENCE, END_OF_STEP_ENERGY, END_OF_STEP_PRESSURE = range(4)
 
 
 @numba.njit(**_PJIT)
-def kinetic_energy_sum(u, v, w, dcx, dfx, dcy, dfy, dcz, dfz, face_lo, face_hi, half_lo, half_hi):
-    """0.5 * sum of (u^2 dV_u + v^2 dV_v + w^2 dV_w) over the faces this block owns.
+def end_of_step_sums(u, v, w, p, q, dcx, dcy, dcz, wfx, wfy, wfz, out):
+    """The run loop's checks of a new state in one pass over the block (local; the caller reduces over
+    ranks), into ``out`` (length 4):
 
-    ``face_lo[a]..face_hi[a]``: owned face indices of the component normal to axis a; ``half_lo[a]``,
-    ``half_hi[a]``: that end is a physical boundary face with half a cell of control volume.
+    * ``out[END_OF_STEP_RATE]``: max over interior cells of :func:`_convective_rate` (1/time), as
+      :func:`max_convective_rate`;
+    * ``out[END_OF_STEP_DIVERGENCE]``: max over interior centres of |D u - q| (1/time), as
+      :func:`max_abs_divergence_minus_source`;
+    * ``out[END_OF_STEP_ENERGY]``: 0.5 sum of u^2 dV_u + v^2 dV_v + w^2 dV_w over the faces this block
+      owns (length^5/time^2), with ``wfx``, ``wfy``, ``wfz`` the faces' control lengths of
+      :func:`owned_face_weights` (length n + 1 each, zero where not owned);
+    * ``out[END_OF_STEP_PRESSURE]``: the sum of p over the interior centres (finite iff every p is).
+
+    ``q``: the mass source at the interior centres, shape (nx, ny, nz).  The per-slab partial results
+    are summed in slab order, so the energy does not depend on the number of threads.
     """
-    nx, ny, nz = u.shape[0] - 2, u.shape[1] - 2, u.shape[2] - 2
-    total = 0.0
-    for i in numba.prange(0, nx + 1):
+    nx, ny, nz = q.shape
+    rows = np.zeros((nx + 1, 4))
+    rdz = 1.0 / dcz
+    for i in numba.prange(1, nx + 1):
+        line = np.empty((2, nz + 1))   # one line's rates and |D u - q|: loops without a reduction vectorize
+        rdx = 1.0 / dcx[i]
+        rate = 0.0
+        div = 0.0
+        energy = 0.0
+        pressure = 0.0
+        for j in range(1, ny + 1):
+            rdy = 1.0 / dcy[j]
+            for k in range(1, nz + 1):
+                line[0, k] = _convective_rate(u, v, w, rdx, rdy, rdz[k], i, j, k)
+            for k in range(1, nz + 1):
+                line[1, k] = abs(_divergence_minus_source(u, v, w, q, dcx, dcy, dcz, i, j, k))
+            for k in range(1, nz + 1):
+                rate = max(rate, line[0, k])
+                div = max(div, line[1, k])
+            su = _weighted_square_sum(u, i, j, dcz, nz)
+            sv = _weighted_square_sum(v, i, j, dcz, nz)
+            sw = w[i, j, 0] ** 2 * wfz[0] + _weighted_square_sum(w, i, j, wfz, nz)
+            pressure += _line_sum(p, i, j, nz)
+            energy += wfx[i] * dcy[j] * su + dcx[i] * wfy[j] * sv + dcx[i] * dcy[j] * sw
+        sv0 = 0.0
+        for k in range(1, nz + 1):
+            sv0 += v[i, 0, k] ** 2 * dcz[k]
+        energy += dcx[i] * wfy[0] * sv0
+        rows[i, END_OF_STEP_RATE], rows[i, END_OF_STEP_DIVERGENCE] = rate, div
+        rows[i, END_OF_STEP_ENERGY], rows[i, END_OF_STEP_PRESSURE] = energy, pressure
+    su0 = 0.0
+    for j in range(1, ny + 1):
         s = 0.0
-        for j in range(0, ny + 1):
-            for k in range(0, nz + 1):
-                if j >= 1 and k >= 1 and face_lo[0] <= i <= face_hi[0]:
-                    s += (u[i, j, k] ** 2 * _face_weight(i, face_lo[0], face_hi[0], dcx, dfx, half_lo[0], half_hi[0])
-                          * dcy[j] * dcz[k])
-                if i >= 1 and k >= 1 and face_lo[1] <= j <= face_hi[1]:
-                    s += (v[i, j, k] ** 2 * _face_weight(j, face_lo[1], face_hi[1], dcy, dfy, half_lo[1], half_hi[1])
-                          * dcx[i] * dcz[k])
-                if i >= 1 and j >= 1 and face_lo[2] <= k <= face_hi[2]:
-                    s += (w[i, j, k] ** 2 * _face_weight(k, face_lo[2], face_hi[2], dcz, dfz, half_lo[2], half_hi[2])
-                          * dcx[i] * dcy[j])
-        total += s
-    return 0.5 * total
+        for k in range(1, nz + 1):
+            s += u[0, j, k] ** 2 * dcz[k]
+        su0 += dcy[j] * s
+    rows[0, END_OF_STEP_ENERGY] = wfx[0] * su0
+    out[:] = 0.0
+    for i in range(nx + 1):
+        out[END_OF_STEP_RATE] = max(out[END_OF_STEP_RATE], rows[i, END_OF_STEP_RATE])
+        out[END_OF_STEP_DIVERGENCE] = max(out[END_OF_STEP_DIVERGENCE], rows[i, END_OF_STEP_DIVERGENCE])
+        out[END_OF_STEP_ENERGY] += rows[i, END_OF_STEP_ENERGY]
+        out[END_OF_STEP_PRESSURE] += rows[i, END_OF_STEP_PRESSURE]
+    out[END_OF_STEP_ENERGY] *= 0.5

@@ -24,6 +24,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -38,6 +39,15 @@ logger = logging.getLogger(__name__)
 
 
 PARALLEL_MIN_CELLS = 131_072   # smaller grids: one numba thread (see the module docstring)
+
+class EndOfStep(NamedTuple):
+    """The checks of a state (:meth:`TimeStepper.end_of_step`), global over the ranks."""
+
+    convective_rate: float    #: max over cells of |u|/dx + |v|/dy + |w|/dz (1/time)
+    max_divergence: float     #: max over centres of |D u - q| (1/time)
+    kinetic_energy: float     #: 0.5 sum of u^2 dV over the velocity control volumes
+    pressure_sum: float       #: sum of p over the centres (finite iff every p is)
+
 
 STAGES = ("convection", "viscous", "poisson", "projection", "boundary", "forcing")
 
@@ -185,6 +195,12 @@ class TimeStepper:
         self._has_source = False   # set per substep from the forcing hook
         self.tridiagonal_work = tridiagonal.allocate_work(shape)
         self.stage_seconds = {name: 0.0 for name in STAGES}
+        # control lengths of the faces this block owns for the kinetic energy (end_of_step)
+        self._energy_weights = tuple(
+            ops.owned_face_weights(self.spacing[2 * a], self.spacing[2 * a + 1], 0 if self.closed[2 * a] else 1,
+                                   self.shape[a], bool(self.closed[2 * a]), bool(self.closed[2 * a + 1]))
+            for a in range(3))
+        self._end_of_step = np.zeros(4)
 
     # ------------------------------------------------------------------ public API
     def reset_timers(self) -> None:
@@ -349,12 +365,20 @@ class TimeStepper:
         local = ops.max_abs_divergence_minus_source(state.u, state.v, state.w, self.q, dcx, dcy, dcz)
         return float(self.decomposition.allreduce_max(local))
 
+    def end_of_step(self, state) -> EndOfStep:
+        """The run loop's checks of ``state`` in one pass over the block: the global max convective rate
+        (as :meth:`convective_rate`), max |D u - q| (as :meth:`max_divergence`), the kinetic energy (as
+        :meth:`kinetic_energy`) and the sum of the pressure over the interior (finite iff every p is)."""
+        dcx, dcy, dcz = self.dc
+        ops.end_of_step_sums(state.u, state.v, state.w, state.p, self.q, dcx, dcy, dcz, *self._energy_weights,
+                             self._end_of_step)
+        local = self._end_of_step
+        rate, divergence = self.decomposition.allreduce_max(
+            np.array([local[ops.END_OF_STEP_RATE], local[ops.END_OF_STEP_DIVERGENCE]]))
+        energy, pressure = self.decomposition.allreduce_sum(
+            np.array([local[ops.END_OF_STEP_ENERGY], local[ops.END_OF_STEP_PRESSURE]]))
+        return EndOfStep(float(rate), float(divergence), float(energy), float(pressure))
+
     def kinetic_energy(self, state) -> float:
         """0.5 * sum of u^2 dV over the velocity control volumes of the domain (global)."""
-        face_lo = tuple(0 if self.closed[2 * a] else 1 for a in range(3))
-        face_hi = tuple(self.shape)
-        half_lo = tuple(bool(self.closed[2 * a]) for a in range(3))
-        half_hi = tuple(bool(self.closed[2 * a + 1]) for a in range(3))
-        local = ops.kinetic_energy_sum(state.u, state.v, state.w, *self.spacing, face_lo, face_hi,
-                                       half_lo, half_hi)
-        return float(self.decomposition.allreduce_sum(local))
+        return self.end_of_step(state).kinetic_energy
