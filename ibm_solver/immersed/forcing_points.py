@@ -163,13 +163,13 @@ def _level_on_box(kind, params, table, R, x0, px, py, pz, first, last, lev):
                 lev[a, b, c] = level_at(kind, params, table, X, Y, Z)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(inline="always", cache=True, error_model="numpy")
 def _level_inertial(kind, params, table, R, x0, x, y, z):
     X, Y, Z = body_coords(R, x0, x, y, z)
     return level_at(kind, params, table, X, Y, Z)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(inline="always", cache=True, error_model="numpy")
 def _crossing(kind, params, table, R, x0, xa, ya, za, fa, xb, yb, zb, fb, n_refine):
     """Fraction t in [0, 1] from a (level fa <= 0) to b (level fb > 0) where the level is zero."""
     ta, tb = 0.0, 1.0

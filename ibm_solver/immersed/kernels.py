@@ -29,7 +29,7 @@ def clear_mask(flat, mask):
         mask[flat[p]] = False
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(inline="always", cache=True, error_model="numpy")
 def _source_cell(cell, n, periodic):
     """The cell index (1..n along the component's axis) that cell ``cell`` (0..n+1) names: wrapped on a
     periodic axis, -1 beyond a closed face."""
@@ -65,7 +65,7 @@ def scatter_mass_source(comp, ijk, is_forcing, target, body_velocity, cell_width
                 q[i - 1, j - 1, cell - 1] += contrib
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(inline="always", cache=True, error_model="numpy")
 def _cell_of(comp, ijk, p, side):
     """Interior-layout index (i, j, k) of the cell below (side 0) / above (side 1) point p along comp."""
     i, j, k = ijk[p, 0] - 1, ijk[p, 1] - 1, ijk[p, 2] - 1
@@ -78,7 +78,7 @@ def _cell_of(comp, ijk, p, side):
     return i, j, k
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(inline="always", cache=True, error_model="numpy")
 def _append_once(mark, i, j, k, cells, count):
     """Flag cell (i, j, k) of ``mark`` (interior layout, bool) and append its flat index to ``cells`` at
     ``count``, unless it lies outside the array or is flagged already; returns the new count."""

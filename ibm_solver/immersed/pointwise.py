@@ -7,7 +7,7 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(inline="always", cache=True, error_model="numpy")
 def body_coords(R, x0, x, y, z):
     """Body-frame coordinates X = R^T (x - x0) of the inertial point (x, y, z)."""
     x = x - x0[0]
@@ -18,7 +18,7 @@ def body_coords(R, x0, x, y, z):
             R[0, 2] * x + R[1, 2] * y + R[2, 2] * z)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(inline="always", cache=True, error_model="numpy")
 def rigid_velocity(comp, v0, om, x0, x, y, z):
     """Component ``comp`` of the rigid-body velocity v0 + omega x (x - x0) at the inertial point (x, y, z)."""
     rx, ry, rz = x - x0[0], y - x0[1], z - x0[2]
@@ -29,7 +29,7 @@ def rigid_velocity(comp, v0, om, x0, x, y, z):
     return v0[2] + om[0] * ry - om[1] * rx
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(inline="always", cache=True, error_model="numpy")
 def axis_step(axis, sgn):
     """The index offsets (da, db, dc) of one step of sign ``sgn`` along ``axis``."""
     if axis == 0:
@@ -48,7 +48,7 @@ def allocate_points(count):
             np.zeros((count, 6), np.int64), np.zeros((count, 6)), np.empty(count))
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(inline="always", cache=True, error_model="numpy")
 def max_spacing(px, py, pz, i, j, k, active):
     """Largest distance from point (i, j, k) to its neighbours along the active axes."""
     h = 0.0

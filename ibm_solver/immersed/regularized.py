@@ -97,7 +97,7 @@ def roma_kernel(r):
     return 0.0
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(inline="always", cache=True, error_model="numpy")
 def _axis_stencil(coords, lo, hi, active, x, idx, w):
     """The three points of one axis nearest x (array indices in [lo, hi]) and their normalised weights;
     an inactive axis (the extruded axis of a 2D run) gives index lo with weight 1."""

@@ -233,7 +233,7 @@ def level_at(kind, params, table, X, Y, Z):
     return max(out, te - Y, Y - le)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(inline="always", cache=True, error_model="numpy")
 def planform_edges(params, table, Z):
     """(trailing edge, leading edge) body-frame Y of a plate's planform at span station Z (clipped to
     [z_root, z_tip]), interpolated linearly in its table."""

@@ -45,7 +45,7 @@ from .shapes import planform_edges
 ON_SHEET = 1e-12  # |X_f| below this fraction of the local spacing: the point lies on the sheet
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(inline="always", cache=True, error_model="numpy")
 def _in_planform(params, table, Y, Z):
     if Z < params[1] or Z > params[2]:
         return False
@@ -66,7 +66,7 @@ def _normal_on_box(R, x0, px, py, pz, first, X):
                 X[a, b, c] = R[0, 0] * x + R[1, 0] * y + R[2, 0] * z
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(inline="always", cache=True, error_model="numpy")
 def _point(params, table, R, x0, v0, om, comp, px, py, pz, i, j, k, a, b, c, X, hloc, active,
            nbr_ijk, svals, vvals):
     """Crossing directions of point (i, j, k) (box index (a, b, c)): returns m (number of directions,
