@@ -379,7 +379,8 @@ class Simulation:
                     or (out["checkpoint_wall_s"] and self._wall_due(time.perf_counter() - last_checkpoint_wall,
                                                                     out["checkpoint_wall_s"])))
                 max_div = checks.max_divergence if row_due or checkpoint_due else None
-                self._guard(dt, cfl, kinetic_energy, checks.pressure_sum, max_div)   # nothing of a failing state is recorded
+                # nothing of a failing state is recorded
+                self._guard(dt, cfl, kinetic_energy, checks.pressure_sum, max_div)
                 for obs in self.observers:
                     obs.on_step(self, dt)
                 self.dt_prev = dt

@@ -40,6 +40,7 @@ logger = logging.getLogger(__name__)
 
 PARALLEL_MIN_CELLS = 131_072   # smaller grids: one numba thread (see the module docstring)
 
+
 class EndOfStep(NamedTuple):
     """The checks of a state (:meth:`TimeStepper.end_of_step`), global over the ranks."""
 
