@@ -68,6 +68,36 @@ def test_serial_solve_tridiagonal_is_solve_along_axis():
     assert not np.array_equal(a, rng.standard_normal(shape))
 
 
+@pytest.mark.parametrize("parts, periodic", [(1, False), (2, False), (3, False), (4, False), (2, True), (3, True),
+                                             (4, True)])
+def test_partition_method_reduced_system(parts, periodic):
+    """The neighbouring values of the partition method satisfy every block's end equations
+    u_r = y_f + g_f a_r + h_f b_r, v_r = y_l + g_l a_r + h_l b_r (a_r = v_{r-1}, b_r = u_{r+1}), with
+    v_{-1} = u_P = 0 on open lines and the wrap-around on periodic ones."""
+    from ibm_solver.ns.partitioned import _neighbour_values
+
+    rng = np.random.default_rng(parts + 10 * periodic)
+    lines = 37
+    ends = np.empty((parts, 6, lines))
+    ends[:, :2] = rng.standard_normal((parts, 2, lines))
+    ends[:, 2:] = rng.uniform(-0.45, 0.45, (parts, 4, lines))
+    out = np.full((parts, 2, lines), np.nan)
+    _neighbour_values(ends, periodic, out, np.full((6 * parts + 5, lines), np.nan))
+    below, above = out[:, 0], out[:, 1]
+    yf, yl, gf, gl, hf, hl = (ends[:, n] for n in range(6))
+    u = yf + gf * below + hf * above
+    v = yl + gl * below + hl * above
+    for r in range(parts - 1):
+        np.testing.assert_allclose(below[r + 1], v[r], rtol=0, atol=1e-13)
+        np.testing.assert_allclose(above[r], u[r + 1], rtol=0, atol=1e-13)
+    if periodic:
+        np.testing.assert_allclose(below[0], v[-1], rtol=0, atol=1e-13)
+        np.testing.assert_allclose(above[-1], u[0], rtol=0, atol=1e-13)
+    else:
+        assert np.all(below[0] == 0.0) and np.all(above[-1] == 0.0)
+    assert np.all(np.isfinite(out)) and (parts == 1 or np.max(np.abs(out)) > 0.1)
+
+
 def _run_mpi(ranks, extra=()):
     if MPIEXEC is None:
         pytest.skip("mpiexec not found")

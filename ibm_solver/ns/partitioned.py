@@ -124,7 +124,7 @@ def exchange_ends(comm, ends, periodic, scratch, key):
     comm.Alltoallv([send, [6 * n for _, n in chunks], [6 * st for st, _ in chunks], _double()],
                    [gathered, [6 * mine] * parts, [6 * mine * r for r in range(parts)], _double()])
     solved = _buffer(scratch, ("solved", key), (parts, 2, mine))
-    _neighbour_values(gathered, periodic, solved)
+    _neighbour_values(gathered, periodic, solved, _buffer(scratch, ("elimination", key), (6 * parts + 5, mine)))
     back = _buffer(scratch, ("back", key), (2 * count,))
     comm.Alltoallv([solved, [2 * mine] * parts, [2 * mine * r for r in range(parts)], _double()],
                    [back, [2 * n for _, n in chunks], [2 * st for st, _ in chunks], _double()])
@@ -226,57 +226,70 @@ def _double():
 
 
 @nb.njit(**_JIT)
-def _neighbour_values(ends, periodic, out):
+def _neighbour_values(ends, periodic, out, work):
     """For every block r and line m: ``out[r, 0, m]`` = x[first - 1] and ``out[r, 1, m]`` = x[last + 1]
     of block r, from the endpoint values ``ends[r, :, m] = (y_f, y_l, g_f, g_l, h_f, h_l)`` of every
     block: the 2P-unknown system of the module docstring, eliminated forward as
-    (u_r, v_r) = (pu_r, pv_r) + (qu_r, qv_r) u_{r+1}, then substituted back.
+    (u_r, v_r) = (pu_r, pv_r) + (qu_r, qv_r) u_{r+1}, then substituted back.  The loops over the lines
+    are innermost (every line's recurrence is independent), so that they vectorize.
+    work: scratch of shape (6 P + 5, lines): the elimination's coefficients per block and line, and the
+    running values of each line.
 
     Periodic lines: block 0's value below is theta = v_{P-1} and block P-1's value above is
     phi = u_0.  The elimination is carried with theta as a parameter (p = p0 + theta p1), the back
     substitution gives u_0 and v_{P-1} as affine functions of theta and phi, and the 2 x 2 system
     u_0 = phi, v_{P-1} = theta fixes them."""
-    parts = ends.shape[0]
-    pu0 = np.empty(parts)
-    pv0 = np.empty(parts)
-    pu1 = np.empty(parts)
-    pv1 = np.empty(parts)
-    qu = np.empty(parts)
-    qv = np.empty(parts)
-    for m in range(ends.shape[2]):
-        p0 = 0.0                          # v_{r-1} = p0 + theta p1 + q u_r
-        p1 = 1.0 if periodic else 0.0
-        q = 0.0
-        for r in range(parts):
+    parts, count = ends.shape[0], ends.shape[2]
+    pu0, pu1, qu = work[0:parts], work[parts:2 * parts], work[2 * parts:3 * parts]
+    pv0, pv1, qv = work[3 * parts:4 * parts], work[4 * parts:5 * parts], work[5 * parts:6 * parts]
+    p0, p1, q = work[6 * parts], work[6 * parts + 1], work[6 * parts + 2]   # v_{r-1} = p0 + theta p1 + q u_r
+    theta, u_next = work[6 * parts + 3], work[6 * parts + 4]
+    start = 1.0 if periodic else 0.0
+    for m in range(count):
+        p0[m] = 0.0
+        p1[m] = start
+        q[m] = 0.0
+    for r in range(parts):
+        for m in range(count):
             yf, yl = ends[r, 0, m], ends[r, 1, m]
             gf, gl = ends[r, 2, m], ends[r, 3, m]
             hf, hl = ends[r, 4, m], ends[r, 5, m]
-            s = 1.0 / (1.0 - gf * q)
-            pu0[r] = (yf + gf * p0) * s
-            pu1[r] = gf * p1 * s
-            qu[r] = hf * s
-            p0, p1, q = yl + gl * (p0 + q * pu0[r]), gl * (p1 + q * pu1[r]), gl * q * qu[r] + hl
-            pv0[r], pv1[r], qv[r] = p0, p1, q
-        theta = phi = 0.0
-        if periodic:
+            qm = q[m]
+            s = 1.0 / (1.0 - gf * qm)
+            u0 = (yf + gf * p0[m]) * s
+            u1 = gf * p1[m] * s
+            uq = hf * s
+            pu0[r, m], pu1[r, m], qu[r, m] = u0, u1, uq
+            v0 = yl + gl * (p0[m] + qm * u0)
+            v1 = gl * (p1[m] + qm * u1)
+            vq = gl * qm * uq + hl
+            pv0[r, m], pv1[r, m], qv[r, m] = v0, v1, vq
+            p0[m], p1[m], q[m] = v0, v1, vq
+    last = parts - 1
+    for m in range(count):
+        theta[m] = 0.0
+        u_next[m] = 0.0
+    if periodic:
+        for m in range(count):
             c = a = 0.0                   # u_0 = c + theta a + phi b
             b = 1.0
             for r in range(parts - 1, -1, -1):
-                c = pu0[r] + qu[r] * c
-                a = pu1[r] + qu[r] * a
-                b = qu[r] * b
-            last = parts - 1              # v_{P-1} = pv0 + theta pv1 + phi qv
-            det = (1.0 - b) * (1.0 - pv1[last]) - a * qv[last]
-            phi = (c * (1.0 - pv1[last]) + a * pv0[last]) / det
-            theta = ((1.0 - b) * pv0[last] + qv[last] * c) / det
-        u_next = phi
-        for r in range(parts - 1, -1, -1):
-            out[r, 1, m] = u_next
-            u = pu0[r] + theta * pu1[r] + qu[r] * u_next
+                c = pu0[r, m] + qu[r, m] * c
+                a = pu1[r, m] + qu[r, m] * a
+                b = qu[r, m] * b
+            det = (1.0 - b) * (1.0 - pv1[last, m]) - a * qv[last, m]
+            u_next[m] = (c * (1.0 - pv1[last, m]) + a * pv0[last, m]) / det          # phi
+            theta[m] = ((1.0 - b) * pv0[last, m] + qv[last, m] * c) / det
+    for r in range(parts - 1, -1, -1):
+        for m in range(count):
+            un = u_next[m]
+            out[r, 1, m] = un
+            th = theta[m]
             if r + 1 < parts:
-                out[r + 1, 0, m] = pv0[r] + theta * pv1[r] + qv[r] * u_next
-            u_next = u
-        out[0, 0, m] = theta
+                out[r + 1, 0, m] = pv0[r, m] + th * pv1[r, m] + qv[r, m] * un
+            u_next[m] = pu0[r, m] + th * pu1[r, m] + qu[r, m] * un
+    for m in range(count):
+        out[0, 0, m] = theta[m]
 
 
 @nb.njit(inline="always", **_JIT)
