@@ -325,7 +325,7 @@ def _check_ranges(ulo, uhi, vlo, vhi, wlo, whi):
 # fused explicit RK3 increment: r = dt [-gamma N^{k-1} - zeta N^{k-2} - 2 alpha G p + (2 alpha/Re) L u]
 # ----------------------------------------------------------------------------------------------
 
-@numba.njit(**_PJIT)
+@numba.njit(fastmath={"contract"}, **_PJIT)
 def explicit_increments(u, v, w, p, mx, my, mz, prev_u, prev_v, prev_w, now_u, now_v, now_w,
                         inc_u, inc_v, inc_w, ulo, uhi, vlo, vhi, wlo, whi,
                         dt, gamma, zeta, two_alpha, two_alpha_over_re):
@@ -346,6 +346,10 @@ def explicit_increments(u, v, w, p, mx, my, mz, prev_u, prev_v, prev_w, now_u, n
     as a possible alias) and LLVM needs no run-time overlap checks.  The arrays written must
     therefore not overlap any other argument, except those of a component with an empty range,
     which are not touched.
+
+    Compiled with floating-point contraction (``fastmath={"contract"}``): a product and a sum may be one
+    fused multiply-add, rounded once, so the increments differ at round-off from separately rounded
+    arithmetic; no reassociation, and NaN and infinity propagate as without it.
     """
     _check_ranges(ulo, uhi, vlo, vhi, wlo, whi)
     nx, ny, nz = u.shape[0] - 2, u.shape[1] - 2, u.shape[2] - 2
