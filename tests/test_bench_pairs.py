@@ -1,0 +1,34 @@
+"""scripts/bench_pairs.py: alternating pairs of two trees (here the repository against itself)."""
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_bench_pairs_poisson_rows_and_json(tmp_path):
+    out = tmp_path / "pairs.json"
+    proc = subprocess.run([sys.executable, str(REPO / "scripts" / "bench_pairs.py"), "--before", str(REPO),
+                           "--after", str(REPO), "--mode", "poisson", "--cells", "8000", "--steps", "1",
+                           "--pairs", "2", "--threads", "1", "--json", str(out)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    rows = re.findall(r"^\| (\d) \| (before then after|after then before) \| ([\d.]+) \| ([\d.]+) \|", proc.stdout, re.M)
+    assert [(r[0], r[1]) for r in rows] == [("1", "before then after"), ("2", "after then before")]
+    data = json.loads(out.read_text())
+    assert data["mode"] == "poisson" and len(data["pairs"]) == 2
+    for pair, row in zip(data["pairs"], rows):
+        for side, text in (("before", row[2]), ("after", row[3])):
+            assert pair[side]["value"] > 0.0
+            assert f"{pair[side]['value']:.1f}" == text
+            assert len(pair[side]["load_average"]) == 2
+
+
+def test_bench_pairs_refuses_a_missing_tree(tmp_path):
+    proc = subprocess.run([sys.executable, str(REPO / "scripts" / "bench_pairs.py"), "--before",
+                           "no-such-revision-xyz", "--pairs", "1"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "--before 'no-such-revision-xyz': neither a directory holding ibm_solver nor a git revision" in proc.stderr
+    assert "Traceback" not in proc.stderr
