@@ -203,24 +203,53 @@ def test_fused_explicit_increments_equal_the_per_component_kernels():
     rng = np.random.default_rng(1)
     u, v, w, p = (rng.standard_normal(grid.array_shape) for _ in range(4))
     prev = [rng.standard_normal(grid.array_shape) for _ in range(3)]
-    now = [np.zeros(grid.array_shape) for _ in range(3)]
+    conv = [a.copy() for a in prev]
     inc = [np.zeros(grid.array_shape) for _ in range(3)]
     ranges = [(1, n - 1) for n in grid.shape]
     args = (0.01, 5.0 / 12.0, -17.0 / 60.0, 2.0 / 15.0, 2.0 / 15.0 / 50.0)
     mx, my, mz = ops.grid_metrics(grid)
-    ops.explicit_increments(u, v, w, p, mx, my, mz, *prev, *now, *inc, *ranges[0], *ranges[1], *ranges[2], *args)
+    ops.explicit_increments(u, v, w, p, mx, my, mz, *conv, *inc, *ranges[0], *ranges[1], *ranges[2], *args)
     kernels = (ops.explicit_increment_at_x_faces, ops.explicit_increment_at_y_faces, ops.explicit_increment_at_z_faces)
     for c in range(3):
-        n1, i1 = np.zeros(grid.array_shape), np.zeros(grid.array_shape)
-        kernels[c](u, v, w, p, *spacing(grid), prev[c], n1, i1, *ranges[c], *args)
-        np.testing.assert_array_equal(now[c], n1)
+        n1, i1 = prev[c].copy(), np.zeros(grid.array_shape)
+        kernels[c](u, v, w, p, *spacing(grid), n1, i1, *ranges[c], *args)
+        np.testing.assert_array_equal(conv[c], n1)
         np.testing.assert_array_equal(inc[c], i1)
         assert np.abs(i1).max() > 0.0
     # an empty range (lo > hi) leaves a component untouched
     untouched = np.full(grid.array_shape, 7.0)
-    ops.explicit_increments(u, v, w, p, mx, my, mz, *prev, untouched, now[1], now[2], untouched, inc[1], inc[2],
+    ops.explicit_increments(u, v, w, p, mx, my, mz, untouched, conv[1], conv[2], untouched, inc[1], inc[2],
                             1, 0, *ranges[1], *ranges[2], *args)
     assert (untouched == 7.0).all()
+
+
+def test_explicit_increments_read_the_previous_convection_before_writing_the_new():
+    """In place: conv holds N^{k-2} on entry and N^{k-1} = N(u) on exit, and the increment takes the entry's
+    -zeta dt N^{k-2} (against the same call with zeta = 0 and the separate convection kernels)."""
+    grid = make_grid(random_nodes(7, 11), random_nodes(6, 12), random_nodes(5, 13), periodic=(False,) * 3)
+    rng = np.random.default_rng(2)
+    u, v, w, p = (rng.standard_normal(grid.array_shape) for _ in range(4))
+    prev = [rng.standard_normal(grid.array_shape) for _ in range(3)]
+    ranges = [(1, n - 1) for n in grid.shape]
+    dt, gamma, zeta, two_alpha, two_alpha_over_re = 0.01, 5.0 / 12.0, -17.0 / 60.0, 2.0 / 15.0, 2.0 / 15.0 / 50.0
+    mx, my, mz = ops.grid_metrics(grid)
+    flat = [r for pair in ranges for r in pair]
+    results = {}
+    for z in (zeta, 0.0):
+        conv, inc = [a.copy() for a in prev], [np.zeros(grid.array_shape) for _ in range(3)]
+        ops.explicit_increments(u, v, w, p, mx, my, mz, *conv, *inc, *flat, dt, gamma, z, two_alpha, two_alpha_over_re)
+        results[z] = conv, inc
+    faces = (ops.convection_at_x_faces, ops.convection_at_y_faces, ops.convection_at_z_faces)
+    for c in range(3):
+        box = [slice(1, n + 1) for n in grid.shape]
+        box[c] = slice(ranges[c][0], ranges[c][1] + 1)
+        box = tuple(box)
+        expected_n = np.zeros(grid.array_shape)
+        faces[c](u, v, w, *spacing(grid), expected_n, *ranges[c])
+        np.testing.assert_allclose(results[zeta][0][c][box], expected_n[box], rtol=0, atol=1e-12 * np.abs(expected_n).max())
+        difference = results[zeta][1][c][box] - results[0.0][1][c][box]
+        np.testing.assert_allclose(difference, -dt * zeta * prev[c][box], rtol=0,
+                                   atol=1e-12 * np.abs(results[0.0][1][c]).max())
 
 
 def test_fused_kernels_refuse_a_face_range_not_starting_at_one():
@@ -228,7 +257,7 @@ def test_fused_kernels_refuse_a_face_range_not_starting_at_one():
     a = [np.zeros(grid.array_shape) for _ in range(14)]
     mx, my, mz = ops.grid_metrics(grid)
     with pytest.raises(ValueError, match="start at 1"):
-        ops.explicit_increments(*a[:4], mx, my, mz, *a[4:13], 1, 5, 1, 4, 2, 3, 0.01, 0.5, 0.0, 0.3, 0.01)
+        ops.explicit_increments(*a[:4], mx, my, mz, *a[4:10], 1, 5, 1, 4, 2, 3, 0.01, 0.5, 0.0, 0.3, 0.01)
     with pytest.raises(ValueError, match="start at 1"):
         ops.project_and_update_pressure(*a[:5], mx, my, mz, 2, 5, 1, 4, 1, 3, 0.1, 0.0, False)
     # an empty range may start anywhere

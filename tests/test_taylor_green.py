@@ -79,7 +79,7 @@ class DivergenceSpy(NoBodies):
         self.stepper = None
         self.after_substep = []
 
-    def end_substep(self, k, state, conv_prev, conv_now):
+    def end_substep(self, k, state, convection):
         self.after_substep.append(self.stepper.max_divergence(state))
 
 

@@ -44,10 +44,10 @@ class Spy(NoBodies):
     def __init__(self):
         self.stepper, self.divergence, self.calls = None, [], []
 
-    def begin_substep(self, k, t_k, dt, state):
+    def begin_substep(self, k, t_k, dt, state, convection=None):
         self.calls.append(("begin", k, t_k))
 
-    def end_substep(self, k, state, conv_prev, conv_now):
+    def end_substep(self, k, state, convection):
         self.calls.append(("end", k, state.t))
         self.divergence.append(self.stepper.max_divergence(state))
 
@@ -160,7 +160,7 @@ class ThreadSpy(NoBodies):
     def __init__(self):
         self.threads = []
 
-    def begin_substep(self, k, t_k, dt, state):
+    def begin_substep(self, k, t_k, dt, state, convection=None):
         import numba
         self.threads.append(numba.get_num_threads())
 

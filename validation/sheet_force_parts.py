@@ -37,15 +37,15 @@ def split_run(alpha: float, offset: float) -> dict:
     steps, acc, explicit_pressure = [], {}, {}
     begin, end = Kim2001Forcing.begin_substep, Kim2001Forcing.end_substep
 
-    def begin_split(self, k, t_k, dt, state):
-        begin(self, k, t_k, dt, state)
+    def begin_split(self, k, t_k, dt, state, convection=None):
+        begin(self, k, t_k, dt, state, convection)
         if state is not None:
             for c in range(3):
                 pts = self.points[0][c]
                 explicit_pressure[c] = -SUBSTEPS[k].two_alpha * face_pressure_gradient(
                     state.p, c, pts.ijk, self.grid.axes[c].face_spacing)
 
-    def end_split(self, k, state, conv_prev, conv_now):
+    def end_split(self, k, state, convection):
         R = self._pose[0][0]
         axis = np.asarray(self.bodies[0].motion.axis, float)
         dirs = {"chord": -R[:, 1], "span": R[:, 2], "normal": R[:, 0] * np.sign(R[:, 0] @ axis)}
@@ -55,16 +55,16 @@ def split_run(alpha: float, offset: float) -> dict:
                 continue
             pts = self.points[0][c]
             A = (self.u_before[0][c] - self.target[0][c]) / self._dt
-            C = -sub.gamma * _gather(conv_now, c, pts, self.grid.array_shape)
+            C = -sub.gamma * _gather(convection, c, pts, self.grid.array_shape)
             if sub.zeta != 0.0:
-                C = C - sub.zeta * _gather(conv_prev, c, pts, self.grid.array_shape)
+                C = C - sub.zeta * self.conv_before[0][c]
             P = explicit_pressure[c]
             V = -self.forcing[0][c] - A - C - P
             for name, part in zip(PARTS, (A, C, P, V)):
                 total = float(np.dot(part, pts.volume))
                 for d, e in dirs.items():
                     acc[(name, d)] = acc.get((name, d), 0.0) + total * e[c]
-        end(self, k, state, conv_prev, conv_now)
+        end(self, k, state, convection)
         if k == SUBSTEPS[-1].k:
             steps.append(dict(acc))
             acc.clear()

@@ -52,8 +52,9 @@ def traffic_model(two_d: bool = False) -> dict:
     Per substep each pass over a field counts 8 bytes per read and 16 per write (write-allocate);
     stencil neighbours are assumed to come from cache.  Components: 3 (2 in 2D).
 
-    * convection (fused explicit increments): read u, v, w, p and N^{k-2} per component; write N^{k-1}
-      and the increment per component;
+    * convection (fused explicit increments): read u, v, w, p and N^{k-2} per component; write the
+      increment per component, and N^{k-1} over N^{k-2} (in place: its line is in cache from the read, so
+      the write costs the write-back alone, 8 bytes);
     * viscous, per component: the x sweep reads and writes the increment once (the lines of one slab
       stay in cache between elimination and back substitution); the y and z sweeps (3D, serial: fused
       per x-slab; 2D: the y sweep) read it once more and add the solution to the velocity (read u,
@@ -66,7 +67,7 @@ def traffic_model(two_d: bool = False) -> dict:
     r, wr = 8, 16
     comps = 2 if two_d else 3
     per_substep = {
-        "convection": (4 + comps) * r + 2 * comps * wr,
+        "convection": (4 + comps) * r + comps * wr + comps * r,
         "viscous": comps * ((r + wr) + 2 * r + wr),
         "poisson": (3 * r + wr) + 5 * (r + wr),
         "projection": 5 * r + 4 * wr,

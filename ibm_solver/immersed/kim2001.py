@@ -69,6 +69,8 @@ class Kim2001Forcing:
         self.target = [[None] * 3 for _ in self.bodies]
         self.forcing = [[None] * 3 for _ in self.bodies]
         self.u_before = [[None] * 3 for _ in self.bodies]
+        #: N^{k-2} at each component's points (begin_substep; None where zeta_k = 0)
+        self.conv_before = [[None] * 3 for _ in self.bodies]
         self._key = [None] * len(self.bodies)
         self._pose = [None] * len(self.bodies)
         self._motion = [None] * len(self.bodies)          # (v0, omega) at the substep's time
@@ -128,10 +130,11 @@ class Kim2001Forcing:
         self.fresh_points, self.dead_points = fresh, dead
 
     # -- BodyForcing hook ------------------------------------------------------------------
-    def begin_substep(self, k: int, t_k: float, dt: float, state) -> None:
+    def begin_substep(self, k: int, t_k: float, dt: float, state, convection=None) -> None:
         self._k, self._dt, self._t_k = k, dt, t_k
         self._forced = [False, False, False]
         self.update(t_k)
+        keep_convection = convection is not None and SUBSTEPS[k].zeta != 0.0
         if state is not None:
             vel = state.velocity
             for ib in range(len(self.bodies)):
@@ -140,6 +143,8 @@ class Kim2001Forcing:
                 for c in range(3):
                     pts = self.points[ib][c]
                     self.u_before[ib][c] = vel[c].reshape(-1)[pts.flat]
+                    self.conv_before[ib][c] = (_gather(convection, c, pts, self.grid.array_shape)
+                                               if keep_convection else None)
 
     def force_component(self, comp: int, increment: np.ndarray, u_prev: np.ndarray):
         mask = self._mask[comp]
@@ -249,7 +254,7 @@ class Kim2001Forcing:
         shift_and_clear_cut_cells(cells, count, shift, q, cut)
         self.cut_cells = count
 
-    def end_substep(self, k: int, state, conv_prev, conv_now) -> None:
+    def end_substep(self, k: int, state, convection) -> None:
         vel = state.velocity
         for ib in range(len(self.bodies)):
             for c in range(3):
@@ -262,10 +267,9 @@ class Kim2001Forcing:
                     continue
                 pts = self.points[ib][c]
                 u_after = vel[c].reshape(-1)[pts.flat]
-                n_now = _gather(conv_now, c, pts, self.grid.array_shape)
-                n_prev = _gather(conv_prev, c, pts, self.grid.array_shape)
+                n_now = _gather(convection, c, pts, self.grid.array_shape)
                 self.forces.add(k, ib, pts, self.forcing[ib][c], self.u_before[ib][c], u_after,
-                                n_now, n_prev, self._dt, self._pose[ib],
+                                n_now, self.conv_before[ib][c], self._dt, self._pose[ib],
                                 self.sheet_pressure_terms(ib, c, k, state.p) if self._sheet[ib] else None)
         if k == self.forces.n_substeps - 1:
             # the stepper advances state.t and state.step after this call: record the step's end

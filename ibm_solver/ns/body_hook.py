@@ -2,7 +2,11 @@
 
 The time stepper calls, in each RK3 substep k (t_prev -> t_k = t_prev + 2 alpha_k dt):
 
-1. ``begin_substep(k, t_k, dt, state)``: move bodies to time t_k; refresh forcing points.
+1. ``begin_substep(k, t_k, dt, state, convection)``: move bodies to time t_k; refresh forcing points.
+   ``convection`` (three arrays, one per component at its faces, halo layout, velocity / time; None
+   outside a time step) holds N^{k-2}, the convection term of the previous substep (not used by the
+   scheme in the first substep, zeta_1 = 0): the convection stage that follows overwrites it with
+   N^{k-1}, so a hook that needs N^{k-2} keeps what it needs of it here.
 2. ``force_component(comp, increment, u_prev)`` for comp = 0, 1, 2 (u, v, w), *after* the explicit
    increment ``increment = dt * RHS`` (no forcing yet; faces of that component, halo layout) is built
    and *before* the implicit sweeps.  The hook overwrites ``increment`` at forcing and body points
@@ -14,7 +18,8 @@ The time stepper calls, in each RK3 substep k (t_prev -> t_k = t_prev + 2 alpha_
    sum of q dV.  q is the hook's own: on entry it holds what the hook set in the previous substep
    (zeros at the start), so a hook may clear only the cells it set.  The Poisson right-hand side is
    then (D u_hat - q) / (2 alpha_k dt).
-4. ``end_substep(k, state, conv_prev, conv_now)``: accumulate the control-volume force integrals.
+4. ``end_substep(k, state, convection)``: accumulate the control-volume force integrals; ``convection``
+   now holds N^{k-1}.
 """
 from __future__ import annotations
 
@@ -24,13 +29,13 @@ import numpy as np
 
 
 class BodyForcing(Protocol):
-    def begin_substep(self, k: int, t_k: float, dt: float, state) -> None: ...
+    def begin_substep(self, k: int, t_k: float, dt: float, state, convection=None) -> None: ...
 
     def force_component(self, comp: int, increment: np.ndarray, u_prev: np.ndarray) -> np.ndarray | None: ...
 
     def mass_source(self, q: np.ndarray) -> float: ...
 
-    def end_substep(self, k: int, state, conv_prev, conv_now) -> None: ...
+    def end_substep(self, k: int, state, convection) -> None: ...
 
 
 class NoBodies:
@@ -38,7 +43,7 @@ class NoBodies:
 
     has_mass_source = False
 
-    def begin_substep(self, k, t_k, dt, state):
+    def begin_substep(self, k, t_k, dt, state, convection=None):
         return None
 
     def force_component(self, comp, increment, u_prev):
@@ -47,5 +52,5 @@ class NoBodies:
     def mass_source(self, q):
         return 0.0
 
-    def end_substep(self, k, state, conv_prev, conv_now):
+    def end_substep(self, k, state, convection):
         return None

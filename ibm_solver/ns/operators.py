@@ -325,31 +325,33 @@ def _check_ranges(ulo, uhi, vlo, vhi, wlo, whi):
 # fused explicit RK3 increment: r = dt [-gamma N^{k-1} - zeta N^{k-2} - 2 alpha G p + (2 alpha/Re) L u]
 # ----------------------------------------------------------------------------------------------
 
-@numba.njit(fastmath={"contract"}, **_PJIT)
-def explicit_increments(u, v, w, p, mx, my, mz, prev_u, prev_v, prev_w, now_u, now_v, now_w,
+@numba.njit(**_PJIT)
+def explicit_increments(u, v, w, p, mx, my, mz, conv_u, conv_v, conv_w,
                         inc_u, inc_v, inc_w, ulo, uhi, vlo, vhi, wlo, whi,
                         dt, gamma, zeta, two_alpha, two_alpha_over_re):
     """All three components in one pass over memory (u, v, w, p read once per cell).
 
     For each component c on its unknown faces (``ulo..uhi`` along x for u, ``vlo..vhi`` along y for
     v, ``wlo..whi`` along z for w; each starts at 1, or is empty, lo > hi, which skips the
-    component; the other two axes run over 1..n): ``now_c = N(u)_c`` (convection at time level k-1) and
-    ``inc_c = dt * (-gamma N^{k-1} - zeta N^{k-2} - 2 alpha G p + (2 alpha / Re) L u_c)``, where
-    ``prev_c`` holds N^{k-2} (finite; zeta = 0 in the first substep) and ``two_alpha_over_re`` is 0
-    when inviscid.  Velocities: faces, halo layout; p: centres.  The inner (contiguous z) loops have
-    no branches and no divisions, so that they vectorize.
+    component; the other two axes run over 1..n):
+    ``inc_c = dt * (-gamma N^{k-1} - zeta N^{k-2} - 2 alpha G p + (2 alpha / Re) L u_c)`` and
+    ``conv_c = N^{k-1} = N(u)_c`` (convection at time level k-1), in place: ``conv_c`` holds N^{k-2} on
+    entry (finite; zeta = 0 in the first substep), read at each face just before it is overwritten
+    there.  ``two_alpha_over_re`` is 0 when inviscid.  Velocities, conv and inc: faces, halo layout (conv
+    in velocity / time, inc in velocity); p: centres.  The inner (contiguous z) loops have no branches
+    and no divisions, so that they vectorize.
 
     Vectorization: every inner loop starts at the constant 1, so that LLVM can drop numba's
     negative-index wrap-around from the k - 1 and k + 1 indices (with a run-time start it keeps a
     select per index and loads lane by lane); and the parallel body holds no boolean variable, so
     that numba declares the array arguments ``noalias`` (its alias analysis counts a stored boolean
-    as a possible alias) and LLVM needs no run-time overlap checks.  The arrays written must
-    therefore not overlap any other argument, except those of a component with an empty range,
+    as a possible alias) and LLVM needs no run-time overlap checks.  The arrays written (conv and inc)
+    must therefore not overlap any other argument, except those of a component with an empty range,
     which are not touched.
 
-    Compiled with floating-point contraction (``fastmath={"contract"}``): a product and a sum may be one
-    fused multiply-add, rounded once, so the increments differ at round-off from separately rounded
-    arithmetic; no reassociation, and NaN and infinity propagate as without it.
+    No fast-math flags: with floating-point contraction a freshly compiled copy and its cached copy
+    round differently (tests/test_compiled_reproducibility.py), so a case's first run would differ from
+    its reruns.
     """
     _check_ranges(ulo, uhi, vlo, vhi, wlo, whi)
     nx, ny, nz = u.shape[0] - 2, u.shape[1] - 2, u.shape[2] - 2
@@ -363,57 +365,58 @@ def explicit_increments(u, v, w, p, mx, my, mz, prev_u, prev_v, prev_w, now_u, n
             if ulo <= i <= uhi:
                 for k in range(1, nz + 1):
                     n_now = _convection_u(u, v, w, i, j, k, mx, my, mz)
-                    inc_u[i, j, k] = (c_now * n_now + c_prev * prev_u[i, j, k]
+                    inc_u[i, j, k] = (c_now * n_now + c_prev * conv_u[i, j, k]
                                       + gx * (p[i + 1, j, k] - p[i, j, k])
                                       + c_lap * _laplacian_u(u, i, j, k, mx, my, mz))
-                    now_u[i, j, k] = n_now
+                    conv_u[i, j, k] = n_now
             if vlo <= j <= vhi:
                 gy = c_grad * my[RDF, j]
                 for k in range(1, nz + 1):
                     n_now = _convection_v(u, v, w, i, j, k, mx, my, mz)
-                    inc_v[i, j, k] = (c_now * n_now + c_prev * prev_v[i, j, k]
+                    inc_v[i, j, k] = (c_now * n_now + c_prev * conv_v[i, j, k]
                                       + gy * (p[i, j + 1, k] - p[i, j, k])
                                       + c_lap * _laplacian_v(v, i, j, k, mx, my, mz))
-                    now_v[i, j, k] = n_now
+                    conv_v[i, j, k] = n_now
             for k in range(1, whi + 1):
                 n_now = _convection_w(u, v, w, i, j, k, mx, my, mz)
-                inc_w[i, j, k] = (c_now * n_now + c_prev * prev_w[i, j, k]
+                inc_w[i, j, k] = (c_now * n_now + c_prev * conv_w[i, j, k]
                                   + c_grad * mz[RDF, k] * (p[i, j, k + 1] - p[i, j, k])
                                   + c_lap * _laplacian_w(w, i, j, k, mx, my, mz))
-                now_w[i, j, k] = n_now
+                conv_w[i, j, k] = n_now
 
 
 _EMPTY = (1, 0)
 
 
-def _explicit_increment_one(comp, u, v, w, p, spacing, conv_prev, conv_now, increment, lo, hi,
+def _explicit_increment_one(comp, u, v, w, p, spacing, conv, increment, lo, hi,
                             dt, gamma, zeta, two_alpha, two_alpha_over_re):
     ranges = [_EMPTY, _EMPTY, _EMPTY]
     ranges[comp] = (lo, hi)
     (ulo, uhi), (vlo, vhi), (wlo, whi) = ranges
-    explicit_increments(u, v, w, p, *_metrics_from_spacing(*spacing), conv_prev, conv_prev, conv_prev,
-                        conv_now, conv_now, conv_now, increment, increment, increment,
+    explicit_increments(u, v, w, p, *_metrics_from_spacing(*spacing), conv, conv, conv,
+                        increment, increment, increment,
                         ulo, uhi, vlo, vhi, wlo, whi, dt, gamma, zeta, two_alpha, two_alpha_over_re)
 
 
-def explicit_increment_at_x_faces(u, v, w, p, dcx, dfx, dcy, dfy, dcz, dfz, conv_prev, conv_now,
+def explicit_increment_at_x_faces(u, v, w, p, dcx, dfx, dcy, dfy, dcz, dfz, conv,
                                   increment, lo, hi, dt, gamma, zeta, two_alpha, two_alpha_over_re):
-    """:func:`explicit_increments` for u alone at x-faces i = lo..hi (spacings instead of metrics)."""
-    _explicit_increment_one(0, u, v, w, p, (dcx, dfx, dcy, dfy, dcz, dfz), conv_prev, conv_now, increment,
+    """:func:`explicit_increments` for u alone at x-faces i = lo..hi (spacings instead of metrics); ``conv``
+    holds N^{k-2} on entry and N^{k-1} on exit."""
+    _explicit_increment_one(0, u, v, w, p, (dcx, dfx, dcy, dfy, dcz, dfz), conv, increment,
                             lo, hi, dt, gamma, zeta, two_alpha, two_alpha_over_re)
 
 
-def explicit_increment_at_y_faces(u, v, w, p, dcx, dfx, dcy, dfy, dcz, dfz, conv_prev, conv_now,
+def explicit_increment_at_y_faces(u, v, w, p, dcx, dfx, dcy, dfy, dcz, dfz, conv,
                                   increment, lo, hi, dt, gamma, zeta, two_alpha, two_alpha_over_re):
     """As :func:`explicit_increment_at_x_faces`, for v at y-faces j = lo..hi."""
-    _explicit_increment_one(1, u, v, w, p, (dcx, dfx, dcy, dfy, dcz, dfz), conv_prev, conv_now, increment,
+    _explicit_increment_one(1, u, v, w, p, (dcx, dfx, dcy, dfy, dcz, dfz), conv, increment,
                             lo, hi, dt, gamma, zeta, two_alpha, two_alpha_over_re)
 
 
-def explicit_increment_at_z_faces(u, v, w, p, dcx, dfx, dcy, dfy, dcz, dfz, conv_prev, conv_now,
+def explicit_increment_at_z_faces(u, v, w, p, dcx, dfx, dcy, dfy, dcz, dfz, conv,
                                   increment, lo, hi, dt, gamma, zeta, two_alpha, two_alpha_over_re):
     """As :func:`explicit_increment_at_x_faces`, for w at z-faces k = lo..hi."""
-    _explicit_increment_one(2, u, v, w, p, (dcx, dfx, dcy, dfy, dcz, dfz), conv_prev, conv_now, increment,
+    _explicit_increment_one(2, u, v, w, p, (dcx, dfx, dcy, dfy, dcz, dfz), conv, increment,
                             lo, hi, dt, gamma, zeta, two_alpha, two_alpha_over_re)
 
 

@@ -2,7 +2,8 @@
 
 Substep k (t_{k-1} -> t_k = t_{k-1} + 2 alpha_k dt), for each velocity component on its own faces:
 
-1. ``N^{k-1} = conv(u^{k-1})`` (divergence form); ``N^{k-2}`` is kept from the previous substep.
+1. ``N^{k-1} = conv(u^{k-1})`` (divergence form), written over ``N^{k-2}`` (kept from the previous substep)
+   face by face as step 2 reads it.
 2. ``r = dt [-gamma_k N^{k-1} - zeta_k N^{k-2} - 2 alpha_k G p^{k-1} + (2 alpha_k / Re) L u^{k-1}]``.
 3. body-forcing hook (may overwrite r and mark identity rows);
 4. ``(1 - beta L_x)(1 - beta L_y)(1 - beta L_z) du = r``, beta = alpha_k dt / Re (three batched tridiagonal
@@ -187,8 +188,9 @@ class TimeStepper:
                 self.sweeps[c].append(_Sweep(c, a, global_axes[a], self.periodic[a], lo, hi, signs))
 
         shape = grid.array_shape
-        self.conv_prev = [np.zeros(shape) for _ in range(3)]
-        self.conv_now = [np.zeros(shape) for _ in range(3)]
+        #: N of each component at its faces (halo layout, velocity / time): N^{k-2} on entry to substep k,
+        #: N^{k-1} after its convection stage (one set of arrays, updated in place)
+        self.convection = [np.zeros(shape) for _ in range(3)]
         self.increment = [np.zeros(shape) for _ in range(3)]
         self.phi = np.zeros(shape)
         self.poisson_rhs = np.zeros(self.shape)
@@ -246,14 +248,14 @@ class TimeStepper:
         ulo, uhi, vlo, vhi, wlo, whi = self.kernel_ranges
 
         t0 = clock()
-        self.forcing.begin_substep(k, t_k, dt, state)
+        self.forcing.begin_substep(k, t_k, dt, state, self.convection)
         t1 = clock()
         timers["forcing"] += t1 - t0
 
         # 1-2. explicit convection, pressure gradient and viscous term
         two_alpha_over_re = 0.0 if self.inviscid else two_alpha / self.reynolds
-        prev, now, inc = self.conv_prev, self.conv_now, self.increment
-        ops.explicit_increments(u, v, w, p, mx, my, mz, prev[0], prev[1], prev[2], now[0], now[1], now[2],
+        conv, inc = self.convection, self.increment
+        ops.explicit_increments(u, v, w, p, mx, my, mz, conv[0], conv[1], conv[2],
                                 inc[0], inc[1], inc[2], ulo, uhi, vlo, vhi, wlo, whi,
                                 dt, gamma, zeta, two_alpha, two_alpha_over_re)
         t2 = clock()
@@ -340,8 +342,7 @@ class TimeStepper:
         t9 = clock()
         timers["boundary"] += t9 - t8
 
-        self.forcing.end_substep(k, state, self.conv_prev, self.conv_now)
-        self.conv_prev, self.conv_now = self.conv_now, self.conv_prev
+        self.forcing.end_substep(k, state, self.convection)
         timers["forcing"] += clock() - t9
 
     # ------------------------------------------------------------------ diagnostics
