@@ -36,6 +36,9 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 COARSE_CASE = Path("cases") / "beetle_case1_coarse.toml"
+#: the keys of a run's result kept besides its figure and stages (JSON output)
+KEPT = ("bytes_per_cell", "bandwidth_fraction", "kinetic_energy", "max_divergence", "relative_residual", "steps",
+        "wall_s", "peak_rss_bytes")
 
 
 def _tree(spec: str, scratch: Path, name: str, worktrees: list) -> Path:
@@ -80,8 +83,9 @@ def _measure(args, tree: Path, out: Path) -> dict:
         value, stages = result["ns_per_cell_step"], result.get("stage_ns_per_cell_step", {})
     else:
         value, stages = result["ns_per_cell_step"], result.get("stages", {})
+    extra = {k: result[k] for k in KEPT if k in result}
     return {"value": float(value), "stages": {k: float(v) for k, v in stages.items()},
-            "load_average": [load_before, os.getloadavg()[0]]}
+            "load_average": [load_before, os.getloadavg()[0]], **extra}
 
 
 def _row(i, order, runs):

@@ -49,28 +49,29 @@ TARGET_FORCING_SHARE = 0.2       # IBM share of the step with a moving body: wel
 def traffic_model(two_d: bool = False) -> dict:
     """Modelled main-memory bytes per cell per RK3 step, by stage (float64 = 8 bytes).
 
-    Per substep each pass over a field counts 8 bytes per read and 16 per write (write-allocate);
-    stencil neighbours are assumed to come from cache.  Components: 3 (2 in 2D).
+    Per substep each pass over a field counts 8 bytes per read and 16 per write (write-allocate: the line
+    is read first), except a write over values the same pass has just read (in place: the line is in
+    cache, so the write costs its write-back alone, 8 bytes); stencil neighbours are assumed to come from
+    cache.  Components: 3 (2 in 2D).
 
     * convection (fused explicit increments): read u, v, w, p and N^{k-2} per component; write the
-      increment per component, and N^{k-1} over N^{k-2} (in place: its line is in cache from the read, so
-      the write costs the write-back alone, 8 bytes);
-    * viscous, per component: the x sweep reads and writes the increment once (the lines of one slab
-      stay in cache between elimination and back substitution); the y and z sweeps (3D, serial: fused
-      per x-slab; 2D: the y sweep) read it once more and add the solution to the velocity (read u,
-      write u) instead of storing it;
+      increment per component, and N^{k-1} over N^{k-2} in place;
+    * viscous, per component: the x sweep reads the increment and writes it back in place (the lines of
+      one slab stay in cache between elimination and back substitution); the y and z sweeps (3D, serial:
+      fused per x-slab; 2D: the y sweep) read it once more and add the solution to the velocity in place
+      (read u, write it back) instead of storing it;
     * poisson: right-hand side (read u, v, w; write rhs) and the serial solve: the first transform (read
-      rhs, write b), the second (read b, write c), the line sweep (read and write c), the two
-      back-transforms (read, write);
-    * projection: read phi, u, v, w, p; write u, v, w, p.
+      rhs, write b), the second (read b, write c), the line sweep (c in place), the two back-transforms
+      (read, write);
+    * projection: read phi, u, v, w, p; write u, v, w, p back in place.
     """
     r, wr = 8, 16
     comps = 2 if two_d else 3
     per_substep = {
         "convection": (4 + comps) * r + comps * wr + comps * r,
-        "viscous": comps * ((r + wr) + 2 * r + wr),
-        "poisson": (3 * r + wr) + 5 * (r + wr),
-        "projection": 5 * r + 4 * wr,
+        "viscous": comps * (2 * r + 3 * r),
+        "poisson": (3 * r + wr) + 4 * (r + wr) + 2 * r,
+        "projection": 5 * r + 4 * r,
     }
     return {name: 3 * b for name, b in per_substep.items()}
 
