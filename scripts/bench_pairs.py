@@ -55,13 +55,19 @@ def _tree(spec: str, scratch: Path, name: str, worktrees: list) -> Path:
     return target
 
 
-def _command(args, tree: Path, out: Path) -> tuple[list[str], Path | None]:
-    """The command line of one run in ``tree`` and the summary.json it writes (None: JSON on stdout)."""
+def _segment_case(after: Path, end_time: float, scratch: Path) -> Path:
+    """The after tree's coarse beetle case ending at ``end_time``, written once into ``scratch``."""
+    text = (after / COARSE_CASE).read_text()
+    case = scratch / "coarse_segment.toml"
+    case.write_text(re.sub(r"(?m)^end_time\s*=.*$", f"end_time = {end_time}", text))
+    return case
+
+
+def _command(args, out: Path, case: Path | None) -> tuple[list[str], Path | None]:
+    """The command line of one run writing into ``out`` (``case``: the coarse segment's case file) and the
+    summary.json it writes (None: JSON on stdout)."""
     cli = [sys.executable, "-m", "ibm_solver.cli"]
     if args.mode == "coarse":
-        text = (Path(args.after_dir) / COARSE_CASE).read_text()
-        case = out / "coarse_segment.toml"
-        case.write_text(re.sub(r"(?m)^end_time\s*=.*$", f"end_time = {args.end_time}", text))
         run_dir = out / "run"
         shutil.rmtree(run_dir, ignore_errors=True)
         return cli + ["run", str(case), "--out", str(run_dir), "--progress", "none"], run_dir / "summary.json"
@@ -69,8 +75,8 @@ def _command(args, tree: Path, out: Path) -> tuple[list[str], Path | None]:
     return cli + ["bench", "--json", "--steps", str(args.steps), "--cells", str(args.cells)] + extra, None
 
 
-def _measure(args, tree: Path, out: Path) -> dict:
-    cmd, summary = _command(args, tree, out)
+def _measure(args, tree: Path, out: Path, case: Path | None) -> dict:
+    cmd, summary = _command(args, out, case)
     env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_NUM_THREADS=str(args.threads))
     load_before = os.getloadavg()[0]
     proc = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True)
@@ -117,11 +123,11 @@ def main(argv=None) -> int:
                      "after": REPO if args.after is None else _tree(args.after, scratch, "after", worktrees)}
         except ValueError as exc:
             p.error(str(exc))
-        args.after_dir = str(trees["after"])
+        case = _segment_case(trees["after"], args.end_time, scratch) if args.mode == "coarse" else None
         outs = {side: scratch / f"out_{side}" for side in trees}
         for side, tree in trees.items():
             outs[side].mkdir()
-            _measure(args, tree, outs[side])   # untimed: compiles into the tree's numba cache
+            _measure(args, tree, outs[side], case)   # untimed: compiles into the tree's numba cache
         unit = "ns/cell/solve" if args.mode == "poisson" else "ns/cell/step"
         print(f"{args.mode}: before {args.before}, after {args.after or 'working tree'}, {args.threads} threads ({unit})")
         print("| pair | order | before | after | load average |")
@@ -129,7 +135,7 @@ def main(argv=None) -> int:
         pairs = []
         for i in range(args.pairs):
             order = ["before", "after"] if i % 2 == 0 else ["after", "before"]
-            runs = {side: _measure(args, trees[side], outs[side]) for side in order}
+            runs = {side: _measure(args, trees[side], outs[side], case) for side in order}
             pairs.append({"order": order, **runs})
             print(_row(i, order, runs), flush=True)
         for side in ("before", "after"):
