@@ -7,11 +7,13 @@ Usage::
     python scripts/bench_pairs.py --before REV --mode poisson --cells 4000000
     python scripts/bench_pairs.py --before REV --mode coarse --end-time 1.2
     python scripts/bench_pairs.py --before HEAD --after HEAD          # the machine's own spread
+    python scripts/bench_pairs.py --before REV --ranks 2 --cells 1000000 --steps 10   # under mpiexec -n 2
 
 ``--before`` / ``--after``: a git revision (checked out into a temporary worktree, removed at the end) or
 a directory holding an ``ibm_solver`` package; ``--after`` defaults to this repository's working tree.
 Each run is a fresh process (``python -m ibm_solver.cli`` with the tree on ``PYTHONPATH`` and
-``NUMBA_NUM_THREADS=--threads``); each tree first runs once untimed (numba compiles into its own cache).
+``NUMBA_NUM_THREADS=--threads``, default 2 divided among the ranks; under ``mpiexec -n --ranks`` where
+``--ranks`` is above 1); each tree first runs once untimed (numba compiles into its own cache).
 Pair i runs before-then-after for even i and after-then-before for odd i, so that a drift of the machine
 does not favour one side.
 
@@ -67,6 +69,8 @@ def _command(args, out: Path, case: Path | None) -> tuple[list[str], Path | None
     """The command line of one run writing into ``out`` (``case``: the coarse segment's case file) and the
     summary.json it writes (None: JSON on stdout)."""
     cli = [sys.executable, "-m", "ibm_solver.cli"]
+    if args.ranks > 1:
+        cli = [args.mpiexec, "-n", str(args.ranks)] + cli
     if args.mode == "coarse":
         run_dir = out / "run"
         shutil.rmtree(run_dir, ignore_errors=True)
@@ -110,11 +114,18 @@ def main(argv=None) -> int:
     p.add_argument("--cells", type=int, default=3_000_000)
     p.add_argument("--steps", type=int, default=5, help="timed steps (bench, plate) or solves (poisson)")
     p.add_argument("--end-time", type=float, default=1.2, help="coarse: the segment's end time")
-    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--threads", type=int, default=None, help="numba threads per process (default: 2 / ranks)")
+    p.add_argument("--ranks", type=int, default=1, help="MPI ranks (mpiexec -n RANKS) per run")
     p.add_argument("--json", default=None, help="write every run to this file")
     args = p.parse_args(argv)
-    if args.pairs < 1 or args.threads < 1:
-        p.error("--pairs and --threads must be at least 1")
+    if args.threads is None:
+        args.threads = max(1, 2 // max(args.ranks, 1))
+    if args.pairs < 1 or args.threads < 1 or args.ranks < 1:
+        p.error("--pairs, --threads and --ranks must be at least 1")
+    args.mpiexec = shutil.which("mpiexec", path=os.pathsep.join((str(Path(sys.executable).parent),
+                                                                 os.environ.get("PATH", ""))))
+    if args.ranks > 1 and args.mpiexec is None:
+        p.error("--ranks above 1 needs mpiexec on PATH or beside this Python")
     worktrees: list[Path] = []
     scratch = Path(tempfile.mkdtemp(prefix="bench_pairs_"))
     try:
@@ -129,7 +140,9 @@ def main(argv=None) -> int:
             outs[side].mkdir()
             _measure(args, tree, outs[side], case)   # untimed: compiles into the tree's numba cache
         unit = "ns/cell/solve" if args.mode == "poisson" else "ns/cell/step"
-        print(f"{args.mode}: before {args.before}, after {args.after or 'working tree'}, {args.threads} threads ({unit})")
+        ranks = f", {args.ranks} ranks" if args.ranks > 1 else ""
+        print(f"{args.mode}: before {args.before}, after {args.after or 'working tree'}, {args.threads} threads{ranks} "
+              f"({unit})")
         print("| pair | order | before | after | load average |")
         print("|---|---|---|---|---|", flush=True)
         pairs = []
@@ -146,8 +159,9 @@ def main(argv=None) -> int:
             print(f"{side}: min {min(values):.1f}, median {statistics.median(values):.1f}"
                   + (f"; stage medians: {medians}" if medians else ""))
         if args.json:
-            Path(args.json).write_text(json.dumps({"mode": args.mode, "before": args.before,
-                                                   "after": args.after, "pairs": pairs}, indent=2))
+            Path(args.json).write_text(json.dumps({"mode": args.mode, "before": args.before, "after": args.after,
+                                                   "threads": args.threads, "ranks": args.ranks, "pairs": pairs},
+                                                  indent=2))
     finally:
         for wt in worktrees:
             subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(wt)], capture_output=True)

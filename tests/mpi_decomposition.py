@@ -158,6 +158,27 @@ def check_y_then_z(dec, seed):
         assert err <= TOL * np.max(np.abs(expect)), f"y then z, fixed {fixed is not None}: {err}"
 
 
+def check_exchange_methods(dec, seed):
+    """The split lines' end values exchanged both ways (every block's ends gathered on every rank, or the
+    lines dealt out over the ranks) give the same digits, open and periodic, on each split axis's
+    communicator."""
+    from ibm_solver.ns.partitioned import exchange_ends
+
+    for comm in (dec.row_comm, dec.col_comm):
+        if comm.Get_size() == 1:
+            continue
+        rng = np.random.default_rng(seed + 100 * comm.Get_rank())
+        ends = np.empty((6, 5, 7))
+        ends[:2] = rng.standard_normal((2, 5, 7))
+        ends[2:] = rng.uniform(-0.45, 0.45, (4, 5, 7))
+        for periodic in (False, True):
+            results = [[a.copy() for a in exchange_ends(comm, ends, periodic, {}, "check", gathered=g)]
+                       for g in (True, False)]
+            for a, b in zip(*results):
+                assert np.array_equal(a, b), "exchange methods differ"
+                assert np.all(np.isfinite(a))
+
+
 def check_gather_scatter(dec, seed):
     rng = np.random.default_rng(seed)
     g = rng.standard_normal(dec.grid.array_shape)
@@ -198,7 +219,7 @@ def main():
     for grid in grids:
         dec = MPIDecomposition(grid, COMM)
         for check in (check_transposes, check_halos, check_poisson, check_tridiagonal, check_y_then_z,
-                      check_gather_scatter):
+                      check_gather_scatter, check_exchange_methods):
             seed += 1
             check(dec, seed)
         check_reductions(dec)
@@ -214,7 +235,8 @@ def main():
     if COMM.Get_size() == 4:   # explicit dims: 4 x 1 slabs and 1 x 4
         for dims in ((4, 1), (1, 4)):
             dec = MPIDecomposition(random_grid((9, 8, 7), (True, False, True), 99), COMM, dims=dims)
-            for check in (check_transposes, check_halos, check_poisson, check_tridiagonal, check_y_then_z):
+            for check in (check_transposes, check_halos, check_poisson, check_tridiagonal, check_y_then_z,
+                          check_exchange_methods):
                 seed += 1
                 check(dec, seed)
         # one cell per block along the split axis: the blocks at the ends hold no active row (lo = 2,

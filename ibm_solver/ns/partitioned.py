@@ -25,7 +25,10 @@ lines are dealt out to the ranks in near-equal chunks: every rank sends the six 
 (y, g, h at first and last) of each chunk's lines to that chunk's rank (``Alltoallv``), solves the
 2P-unknown systems of its own chunk by a forward elimination ``(u_r, v_r) = p_r + q_r u_{r+1}`` and a
 back substitution, and sends every rank its a = v_{r-1}, b = u_{r+1} of those lines (``Alltoallv``).
-Each rank sends 6 and receives 2 values per line of its block, whatever P.  A rank without active
+Each rank sends 6 and receives 2 values per line of its block, whatever P.  With at most
+``GATHERED_CHAIN_RANKS`` ranks the lines are not dealt out: one ``Allgather`` gives every rank the six
+values of every block, and each rank solves the whole systems of its own lines (P times the elimination
+work, one collective instead of two and no packing).  A rank without active
 rows (its block lies outside ``lo..hi``) sends zeros: its unknowns are 0 and uncoupled.
 
 The result equals the serial solve to round-off (a different order of the same elimination).
@@ -38,6 +41,9 @@ import numpy as np
 from . import tridiagonal
 
 _JIT = dict(cache=True, error_model="numpy")
+#: communicators of at most this many ranks gather every block's end values on every rank
+#: (:func:`exchange_ends`); the 2-rank bench's exchange takes half the time of the dealt-out one
+GATHERED_CHAIN_RANKS = 2
 
 
 def solve_split_lines(comm, axis: int, lower: np.ndarray, diag: np.ndarray, upper: np.ndarray,
@@ -101,30 +107,40 @@ def solve_split_lines(comm, axis: int, lower: np.ndarray, diag: np.ndarray, uppe
              add_to is not None)
 
 
-def exchange_ends(comm, ends, periodic, scratch, key):
+def exchange_ends(comm, ends, periodic, scratch, key, gathered=None):
     """The neighbouring values of every line of this rank's block, from its endpoint values.
 
-    ends: (6,) + lanes, per line (y_f, y_l, g_f, g_l, h_f, h_l) of the module docstring (zeros on a rank
-    without active rows).  The lines are dealt out in near-equal chunks over the ranks of ``comm``; each
-    rank solves the 2P-unknown systems of its chunk (``Alltoallv`` there and back).  Returns (below,
-    above), each of shape lanes: x[first - 1] and x[last + 1] of every line (views of scratch buffers
-    under ``key``)."""
+    ends: contiguous (6,) + lanes, per line (y_f, y_l, g_f, g_l, h_f, h_l) of the module docstring (zeros on
+    a rank without active rows).  ``gathered`` (default: at most GATHERED_CHAIN_RANKS ranks in ``comm``):
+    every rank receives every block's ends (``Allgather``) and solves the 2P-unknown systems of all its
+    lines; otherwise the lines are dealt out in near-equal chunks over the ranks, each rank solves the
+    systems of its chunk (``Alltoallv`` there and back).  Both give the same digits (the same elimination of
+    each line).  Returns (below, above), each of shape lanes: x[first - 1] and x[last + 1] of every line
+    (views of scratch buffers under ``key``)."""
     from .parallel import split   # (start, count) of chunk c: the decomposition's own block split
 
     lanes = ends.shape[1:]
     count = int(np.prod(lanes))
     parts, me = comm.Get_size(), comm.Get_rank()
+    if gathered is None:
+        gathered = parts <= GATHERED_CHAIN_RANKS
+    if gathered:
+        every = _buffer(scratch, ("every block", key), (parts, 6, count))
+        comm.Allgather([ends.reshape(6, count), _double()], [every, _double()])
+        solved = _buffer(scratch, ("solved every block", key), (parts, 2, count))
+        _neighbour_values(every, periodic, solved, _buffer(scratch, ("elimination", key), (6 * parts + 5, count)))
+        return solved[me, 0].reshape(lanes), solved[me, 1].reshape(lanes)
     chunks = [split(count, parts, c) for c in range(parts)]
     flat = ends.reshape(6, count)
     send = _buffer(scratch, ("send", key), (6 * count,))
     for start, n in chunks:
         send[6 * start:6 * (start + n)] = flat[:, start:start + n].reshape(-1)
     mine = chunks[me][1]
-    gathered = _buffer(scratch, ("gathered", key), (parts, 6, mine))
+    gathered_ends = _buffer(scratch, ("gathered", key), (parts, 6, mine))
     comm.Alltoallv([send, [6 * n for _, n in chunks], [6 * st for st, _ in chunks], _double()],
-                   [gathered, [6 * mine] * parts, [6 * mine * r for r in range(parts)], _double()])
+                   [gathered_ends, [6 * mine] * parts, [6 * mine * r for r in range(parts)], _double()])
     solved = _buffer(scratch, ("solved", key), (parts, 2, mine))
-    _neighbour_values(gathered, periodic, solved, _buffer(scratch, ("elimination", key), (6 * parts + 5, mine)))
+    _neighbour_values(gathered_ends, periodic, solved, _buffer(scratch, ("elimination", key), (6 * parts + 5, mine)))
     back = _buffer(scratch, ("back", key), (2 * count,))
     comm.Alltoallv([solved, [2 * mine] * parts, [2 * mine * r for r in range(parts)], _double()],
                    [back, [2 * n for _, n in chunks], [2 * st for st, _ in chunks], _double()])
