@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -32,3 +34,17 @@ def test_bench_pairs_refuses_a_missing_tree(tmp_path):
     assert proc.returncode == 2
     assert "--before 'no-such-revision-xyz': neither a directory holding ibm_solver nor a git revision" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.mpi
+def test_bench_pairs_under_mpiexec(tmp_path):
+    out = tmp_path / "pairs.json"
+    proc = subprocess.run([sys.executable, str(REPO / "scripts" / "bench_pairs.py"), "--before", str(REPO),
+                           "--after", str(REPO), "--mode", "bench", "--cells", "20000", "--steps", "1",
+                           "--pairs", "1", "--ranks", "2", "--json", str(out)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "1 threads, 2 ranks (ns/cell/step)" in proc.stdout
+    data = json.loads(out.read_text())
+    assert (data["ranks"], data["threads"]) == (2, 1)
+    assert data["pairs"][0]["after"]["value"] > 0.0 and data["pairs"][0]["after"]["stages"]["viscous"] > 0.0
