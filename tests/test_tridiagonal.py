@@ -227,6 +227,19 @@ def test_shifted_lines_match_the_reference(periodic, n):
     assert worst < 1e-12
     with pytest.raises(ValueError):
         solve_shifted_lines(c, lam_a, lam_b, lower, diag, upper, periodic, tiles[:, :-1], tile)
+    # the same lines with their reciprocal pivots computed once: the same digits (non-periodic lines only)
+    from ibm_solver.ns.tridiagonal import shifted_pivots
+    pivots = shifted_pivots(lam_a, lam_b, lower, diag, upper, tile)
+    assert pivots.shape == (na, 3, n, tile) and np.all(pivots[:, -1, :, nb % tile:] == 0.0)
+    again = original.copy()
+    if periodic:
+        with pytest.raises(ValueError, match="non-periodic"):
+            solve_shifted_lines(again, lam_a, lam_b, lower, diag, upper, periodic, tiles, tile, pivots)
+    else:
+        solve_shifted_lines(again, lam_a, lam_b, lower, diag, upper, periodic, tiles, tile, pivots)
+        assert np.array_equal(again, c)
+        with pytest.raises(ValueError, match="pivots must be"):
+            solve_shifted_lines(again, lam_a, lam_b, lower, diag, upper, periodic, tiles, tile, pivots[:, :2])
 
 
 @pytest.mark.parametrize("periodic", [False, True])
@@ -257,6 +270,15 @@ def test_shifted_lines_along_the_first_axis_match_the_reference(periodic, n):
     assert worst < 1e-12
     with pytest.raises(ValueError):
         solve_shifted_lines_axis0(c, lam_a, lam_b, lower, diag, upper, periodic, scratch[:, :-1])
+    from ibm_solver.ns.tridiagonal import shifted_pivots_axis0
+    pivots = shifted_pivots_axis0(lam_a, lam_b, lower, diag, upper)
+    again = original.copy()
+    if periodic:
+        with pytest.raises(ValueError, match="non-periodic"):
+            solve_shifted_lines_axis0(again, lam_a, lam_b, lower, diag, upper, periodic, scratch, pivots)
+    else:
+        solve_shifted_lines_axis0(again, lam_a, lam_b, lower, diag, upper, periodic, scratch, pivots)
+        assert np.array_equal(again, c)
 
 
 @pytest.mark.parametrize("axis", [0, 1, 2])

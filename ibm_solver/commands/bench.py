@@ -61,8 +61,8 @@ def traffic_model(two_d: bool = False) -> dict:
       fused per x-slab; 2D: the y sweep) read it once more and add the solution to the velocity in place
       (read u, write it back) instead of storing it;
     * poisson: right-hand side (read u, v, w; write rhs) and the serial solve: the first transform (read
-      rhs, write b), the second (read b, write c), the line sweep (c in place), the two back-transforms
-      (read, write);
+      rhs, write b), the second (read b, write c), the line sweep (c in place, and read the lines' reciprocal
+      pivots), the two back-transforms (read, write);
     * projection: read phi, u, v, w, p; write u, v, w, p back in place.
     """
     r, wr = 8, 16
@@ -70,7 +70,7 @@ def traffic_model(two_d: bool = False) -> dict:
     per_substep = {
         "convection": (4 + comps) * r + comps * wr + comps * r,
         "viscous": comps * (2 * r + 3 * r),
-        "poisson": (3 * r + wr) + 4 * (r + wr) + 2 * r,
+        "poisson": (3 * r + wr) + 4 * (r + wr) + 3 * r,
         "projection": 5 * r + 4 * r,
     }
     return {name: 3 * b for name, b in per_substep.items()}

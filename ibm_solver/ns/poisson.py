@@ -41,7 +41,8 @@ from .blas_threads import describe_kernels, openblas_kernels, openblas_thread_se
 from .eigen_transform import axis_operator, axis_pseudo_inverse, axis_transform, is_mirror_symmetric
 from .grid import Grid
 from .partitioned import solve_split_shifted_lines
-from .tridiagonal import shifted_axis0_scratch, solve_shifted_lines, solve_shifted_lines_axis0
+from .tridiagonal import (shifted_axis0_scratch, shifted_pivots, shifted_pivots_axis0, solve_shifted_lines,
+                          solve_shifted_lines_axis0)
 
 logger = logging.getLogger(__name__)
 
@@ -131,7 +132,9 @@ class DirectPoissonSolver:
     (:func:`~ibm_solver.ns.eigen_transform.axis_transform`: even and odd blocks on a mirror-symmetric axis
     unless ``mirror`` is false, else dense), their eigenvalues, the rows of the line axis and its
     pseudo-inverse (for the singular line; computed on the root and broadcast, so every rank uses the same
-    eigenvectors); work arrays and tiles.  ``solve`` allocates no arrays after its first call (the mirror
+    eigenvectors); on a non-periodic line axis the reciprocal pivots of every line's elimination
+    (:func:`~ibm_solver.ns.tridiagonal.shifted_pivots`, one float64 per cell: the lines' shifts do not change
+    between solves); work arrays and tiles.  ``solve`` allocates no arrays after its first call (the mirror
     transforms' fold blocks).  ``line_axis`` names the axis of the lines, ``transforms`` the kind of each
     transformed axis.
 
@@ -196,6 +199,8 @@ class DirectPoissonSolver:
         nxl = self._c.shape[0]
         self._chunks = max(1, min(nxl, 4 * nb.get_num_threads()))
         self._tiles = np.empty((self._chunks, (3 * nz + 1) * _TILE))
+        self._z_pivots = None if self.z_periodic else shifted_pivots(self._lam_a, self._lam_b, self.z_lower,
+                                                                     self.z_diag, self.z_upper, _TILE)
         self._set_mean_weights(2)
 
     def _set_mean_weights(self, line_axis: int):
@@ -229,6 +234,7 @@ class DirectPoissonSolver:
         self._null_line = np.empty(nx)
         self.products = DenseProducts(nb.get_num_threads())
         self._x_scratch = shifted_axis0_scratch(self.shape, max(1, min(ny, 4 * nb.get_num_threads())))
+        self._x_pivots = None if grid.x.periodic else shifted_pivots_axis0(self.lam_y, self.lam_z, *self._x_rows)
         self._set_mean_weights(0)
 
     def _solve_x_lines(self, rhs, out):
@@ -241,7 +247,7 @@ class DirectPoissonSolver:
             np.copyto(self._null_line, c[:, 0, 0])
             self._log_mean(self._null_line, rhs)
             solve_shifted_lines_axis0(c, self.lam_y, self.lam_z, *self._x_rows, self.grid.x.periodic,
-                                      self._x_scratch)
+                                      self._x_scratch, self._x_pivots)
             np.matmul(self.x_pseudo_inverse, self._null_line, out=c[:, 0, 0])
             mm.right(self.transform_z, True, c.reshape(-1, nz), b.reshape(-1, nz))
             mm.stacked(self.transform_y, True, b, out[1:-1, 1:-1, 1:-1])
@@ -314,7 +320,7 @@ class DirectPoissonSolver:
             np.copyto(self._null_line, c[0, 0, :])
             self._log_mean(self._null_line, rhs_for_log)
         solve_shifted_lines(c, self._lam_a, self._lam_b, self.z_lower, self.z_diag, self.z_upper,
-                            self.z_periodic, self._tiles, _TILE)
+                            self.z_periodic, self._tiles, _TILE, self._z_pivots)
         if self._owns_null_line:
             np.matmul(self.z_pseudo_inverse, self._null_line, out=c[0, 0, :])
 

@@ -148,7 +148,7 @@ def solve_along_axes12(y, z, rhs: np.ndarray, fixed: np.ndarray | None = None,
 
 def solve_shifted_lines(c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarray, lower: np.ndarray,
                         diag: np.ndarray, upper: np.ndarray, periodic: bool, tiles: np.ndarray,
-                        tile: int) -> None:
+                        tile: int, pivots: np.ndarray | None = None) -> None:
     """Solve in place, for every line (p, q) of ``c`` (C-contiguous float64, shape (na, nb, n),
     lines along the contiguous last axis, no halo), the system
 
@@ -157,12 +157,31 @@ def solve_shifted_lines(c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarray, low
     k = 0..n-1 (periodic: wrapping, as in :func:`solve_along_axis`).  lower/diag/upper: float64
     length n; lam_a (na,), lam_b (nb,): the per-line diagonal shifts.  ``tiles``: float64 scratch of
     shape (chunks, (3 n + 1) tile), one row per parallel chunk of p (values, elimination factors,
-    periodic correction, shifts of ``tile`` lines).  A singular line (zero shift and singular
-    rows) gives non-finite values; the caller replaces it."""
+    periodic correction, shifts of ``tile`` lines).  ``pivots``: optional :func:`shifted_pivots` of the
+    same lines and ``tile`` (non-periodic lines only): the elimination then reads them instead of
+    computing its factors, with the same digits.  A singular line (zero shift and singular rows) gives
+    non-finite values; the caller replaces it."""
     na, nbl, n = c.shape
     line, lam_a, lam_b = _shifted_line(c, n, na, nbl, lam_a, lam_b, lower, diag, upper, periodic)
     _check_scratch(tiles, (3 * n + 1) * tile, "tiles")
-    _shifted_lines(c.reshape(na * nbl, 1, n), nbl, lam_a, lam_b, line, tiles, tile)
+    if pivots is None:
+        _shifted_lines(c.reshape(na * nbl, 1, n), nbl, lam_a, lam_b, line, tiles, tile)
+        return
+    _check_pivots(pivots, (na, -(-nbl // tile), n, tile), periodic)
+    _pivoted_tiles(c.reshape(na * nbl, 1, n), nbl, line, pivots, tiles, tile)
+
+
+def shifted_pivots(lam_a: np.ndarray, lam_b: np.ndarray, lower: np.ndarray, diag: np.ndarray, upper: np.ndarray,
+                   tile: int) -> np.ndarray:
+    """The reciprocal pivots of the non-periodic lines of :func:`solve_shifted_lines` (p, q): a float64 array
+    (na, ceil(nb / tile), n, tile), [p, t, k, b] for line q = t tile + b (zero past nb), row k.  Pivot k of
+    a line is 1 / (diag[k] + lam_a[p] + lam_b[q] - lower[k] upper[k-1] r_{k-1}), r_{k-1} the previous one:
+    the elimination's own factors, computed once where the operator does not change between solves."""
+    n = len(diag)
+    line, lam_a, lam_b = _pivot_line(lam_a, lam_b, lower, diag, upper)
+    pivots = np.zeros((len(lam_a), -(-len(lam_b) // tile), n, tile))
+    _tile_pivots(pivots, lam_a, lam_b, line)
+    return pivots
 
 
 def shifted_axis0_scratch(shape: tuple[int, int, int], chunks: int) -> np.ndarray:
@@ -172,7 +191,8 @@ def shifted_axis0_scratch(shape: tuple[int, int, int], chunks: int) -> np.ndarra
 
 
 def solve_shifted_lines_axis0(c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarray, lower: np.ndarray,
-                              diag: np.ndarray, upper: np.ndarray, periodic: bool, scratch: np.ndarray) -> None:
+                              diag: np.ndarray, upper: np.ndarray, periodic: bool, scratch: np.ndarray,
+                              pivots: np.ndarray | None = None) -> None:
     """Solve in place, for every line (j, k) of ``c`` (C-contiguous float64, shape (n, na, nb), lines along
     the first axis, no halo), the system
 
@@ -180,12 +200,43 @@ def solve_shifted_lines_axis0(c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarra
 
     i = 0..n-1 (periodic: wrapping, as in :func:`solve_along_axis`).  The lanes k of one j run together
     (rows contiguous), each with its own factors; the chunks of ``scratch`` (:func:`shifted_axis0_scratch`)
-    take j = chunk, chunk + chunks, ...  A singular line (zero shift and singular rows) gives non-finite
-    values; the caller replaces it."""
+    take j = chunk, chunk + chunks, ...  ``pivots``: optional :func:`shifted_pivots_axis0` of the same
+    lines (non-periodic only), read instead of computing the factors, with the same digits.  A singular
+    line (zero shift and singular rows) gives non-finite values; the caller replaces it."""
     n, na, nbl = c.shape
     line, lam_a, lam_b = _shifted_line(c, n, na, nbl, lam_a, lam_b, lower, diag, upper, periodic)
     _check_scratch(scratch, (2 * n + 1) * nbl, "scratch")
-    _shifted_lines_axis0(c, lam_a, lam_b, line, scratch)
+    if pivots is None:
+        _shifted_lines_axis0(c, lam_a, lam_b, line, scratch)
+        return
+    _check_pivots(pivots, c.shape, periodic)
+    _pivoted_lines_axis0(c, line, pivots)
+
+
+def shifted_pivots_axis0(lam_a: np.ndarray, lam_b: np.ndarray, lower: np.ndarray, diag: np.ndarray,
+                         upper: np.ndarray) -> np.ndarray:
+    """The reciprocal pivots of the non-periodic lines of :func:`solve_shifted_lines_axis0`: a float64 array of
+    c's shape (n, na, nb), as in :func:`shifted_pivots`."""
+    line, lam_a, lam_b = _pivot_line(lam_a, lam_b, lower, diag, upper)
+    pivots = np.empty((len(diag), len(lam_a), len(lam_b)))
+    _axis0_pivots(pivots, lam_a, lam_b, line)
+    return pivots
+
+
+def _pivot_line(lam_a, lam_b, lower, diag, upper):
+    n = len(diag)
+    lower = _coefficients(lower, n, "lower")
+    diag = _coefficients(diag, n, "diag")
+    upper = _coefficients(upper, n, "upper")
+    lam_a, lam_b = _coefficients(lam_a, len(lam_a), "lam_a"), _coefficients(lam_b, len(lam_b), "lam_b")
+    return (0, n - 1, n - 1, False, lower, diag, upper), lam_a, lam_b
+
+
+def _check_pivots(pivots, shape, periodic):
+    if periodic:
+        raise ValueError("pivots are for non-periodic lines")
+    if pivots.dtype != np.float64 or pivots.shape != tuple(shape) or not pivots.flags.c_contiguous:
+        raise ValueError(f"pivots must be a C-contiguous float64 array of shape {tuple(shape)}")
 
 
 def _shifted_line(c, n, na, nbl, lam_a, lam_b, lower, diag, upper, periodic):
@@ -448,6 +499,39 @@ def _own_lines(x, j, shifted, mods, cp, q, b0, b1, line, t, accumulate):
                 x[m, j, b] += q[m, 0, b] * x[hi, j, b]
                 if accumulate:
                     t[m, j, b] += x[m, j, b]
+
+
+@nb.njit(inline="always", **_JIT)
+def _lane_pivots(inv, j, shift, b0, b1, line):
+    """inv[m, j, b] = the reciprocal pivots of :func:`_own_lines` with ``shifted`` rows (diagonal plus
+    shift[0, 0, b]), lanes b0..b1, rows lo..last of the non-periodic ``line``, in the same arithmetic."""
+    lo, last, _, _, lower, diag, upper = line
+    lane0, lane1 = np.uint64(b0), np.uint64(b1 + 1)
+    for b in range(lane0, lane1):
+        inv[lo, j, b] = 1.0 / (diag[lo] + shift[0, 0, b])
+    for m in range(lo + 1, last + 1):
+        a, d, u = lower[m], diag[m], upper[m - 1]
+        for b in range(lane0, lane1):
+            inv[m, j, b] = 1.0 / (d + shift[0, 0, b] - a * (u * inv[m - 1, j, b]))
+
+
+@nb.njit(inline="always", **_JIT)
+def _pivoted_lines(x, j, inv, b0, b1, line):
+    """Lanes b0..b1 of the non-periodic lines x[m, j, b] with the reciprocal pivots inv[m, 0, b] of
+    :func:`_lane_pivots`: the digits of :func:`_own_lines` (shifted rows) without computing its factors."""
+    lo, last, _, _, lower, _, upper = line
+    lane0, lane1 = np.uint64(b0), np.uint64(b1 + 1)
+    z = np.uint64(0)
+    for b in range(lane0, lane1):
+        x[lo, j, b] *= inv[lo, z, b]
+    for m in range(lo + 1, last + 1):
+        a = lower[m]
+        for b in range(lane0, lane1):
+            x[m, j, b] = (x[m, j, b] - a * x[m - 1, j, b]) * inv[m, z, b]
+    for m in range(last - 1, lo - 1, -1):
+        u = upper[m]
+        for b in range(lane0, lane1):
+            x[m, j, b] -= u * inv[m, z, b] * x[m + 1, j, b]
 
 
 @nb.njit(inline="always", **_JIT)
@@ -722,3 +806,53 @@ def _shifted_lines_axis0(c, lam_a, lam_b, line, scratch):
             for k in range(nbl):
                 shift[0, 0, k] = lam_a[j] + lam_b[k]
             _own_lines(c, j, True, shift, cp, q, 0, nbl - 1, line, c, False)
+
+
+@nb.njit(parallel=True, **_JIT)
+def _axis0_pivots(inv, lam_a, lam_b, line):
+    """:func:`shifted_pivots_axis0`: per j, the nb lanes of inv[:, j, :]."""
+    n, na, nbl = inv.shape
+    for j in nb.prange(na):
+        shift = np.empty((1, 1, nbl))
+        for k in range(nbl):
+            shift[0, 0, k] = lam_a[j] + lam_b[k]
+        _lane_pivots(inv, j, shift, 0, nbl - 1, line)
+
+
+@nb.njit(parallel=True, **_JIT)
+def _pivoted_lines_axis0(c, line, inv):
+    """:func:`solve_shifted_lines_axis0` with pivots: per j, the nb lanes of c[:, j, :]."""
+    n, na, nbl = c.shape
+    for j in nb.prange(na):
+        _pivoted_lines(c, j, inv[:, j:j + 1, :], 0, nbl - 1, line)
+
+
+@nb.njit(parallel=True, **_JIT)
+def _tile_pivots(pivots, lam_a, lam_b, line):
+    """:func:`shifted_pivots`: per p, tile t holds lines q = t tile + b."""
+    na, tiles, n, tile = pivots.shape
+    nbl = lam_b.size
+    for p in nb.prange(na):
+        shift = np.empty((1, 1, tile))
+        for t in range(tiles):
+            count = min(tile, nbl - t * tile)
+            for b in range(count):
+                shift[0, 0, b] = lam_a[p] + lam_b[t * tile + b]
+            _lane_pivots(pivots[p, t].reshape((n, 1, tile)), 0, shift, 0, count - 1, line)
+
+
+@nb.njit(parallel=True, **_JIT)
+def _pivoted_tiles(y, nbl, line, pivots, tiles, tile):
+    """:func:`solve_shifted_lines` with pivots, on y = c reshaped to (na nb, 1, n): tiles of lines
+    transposed into chunk t of ``tiles`` (p = t, t + chunks, ...), solved with their tile of pivots."""
+    chunks = tiles.shape[0]
+    na, n = y.shape[0] // nbl, y.shape[2]
+    for chunk in nb.prange(chunks):
+        values = tiles[chunk, 0:tile * n].reshape((n, 1, tile))
+        for p in range(chunk, na, chunks):
+            for t in range(pivots.shape[1]):
+                q0 = t * tile
+                count = min(tile, nbl - q0)
+                _gather(y, p * nbl + q0, count, 0, n - 1, values)
+                _pivoted_lines(values, 0, pivots[p, t].reshape((n, 1, tile)), 0, count - 1, line)
+                _scatter(values, count, 0, n - 1, y, p * nbl + q0, False)
