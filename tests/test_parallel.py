@@ -129,3 +129,29 @@ def test_launcher_divides_the_cores_among_the_ranks_of_a_node():
     assert threads_per_rank(open_mpi, cores=16) == 5
     assert threads_per_rank({"MPI_LOCALNRANKS": "4"}, cores=2) == 1
     assert threads_per_rank({}, cores=16) is None   # not under mpiexec: numba's own default
+
+
+def test_split_lines_block_solve_with_precomputed_pivots():
+    """The split Poisson lines' block elimination reads its reciprocal pivots (computed once): with no
+    coupling to other blocks it solves (A + lam_a[i] + lam_b[k]) x = c[i, :, k] exactly as a dense solve,
+    and the ends hold the solution's first and last rows."""
+    from ibm_solver.ns.partitioned import _shifted_block_solve, split_shifted_pivots
+
+    rng = np.random.default_rng(7)
+    s, m, t = 3, 9, 5
+    lower, upper = -rng.uniform(0.5, 1.5, m), -rng.uniform(0.5, 1.5, m)
+    diag = -(lower + upper) - rng.uniform(0.1, 0.5, m)
+    lam_a, lam_b = -rng.uniform(0, 2, s), -rng.uniform(0, 2, t)
+    pivots = split_shifted_pivots(lam_a, lam_b, lower, diag, upper)
+    c = rng.standard_normal((s, m, t))
+    original = c.copy()
+    ends = np.zeros((6, s, t))
+    _shifted_block_solve(c, lower, upper, False, False, ends, pivots)
+    for i in range(s):
+        for k in range(t):
+            a = np.diag(diag + lam_a[i] + lam_b[k]) + np.diag(lower[1:], -1) + np.diag(upper[:-1], 1)
+            np.testing.assert_allclose(c[i, :, k], np.linalg.solve(a, original[i, :, k]), rtol=0, atol=1e-12)
+            # the first pivot is the reciprocal of the first shifted diagonal entry
+            assert pivots[i, 0, k] == 1.0 / (diag[0] + lam_a[i] + lam_b[k])
+    assert np.array_equal(ends[0], c[:, 0]) and np.array_equal(ends[1], c[:, -1])
+    assert np.all(ends[2:] == 0.0)

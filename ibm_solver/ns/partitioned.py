@@ -361,48 +361,78 @@ def _combine_then_z(x, first, last, below, above, g, h, lane, g_own, h_own, has_
         tridiagonal.z_sweep_slab(i, work, y, s1, mask, has_mask, words, line, factors, tiles, target, accumulate)
 
 
-def solve_split_shifted_lines(comm, c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarray, lower: np.ndarray,
-                              diag: np.ndarray, upper: np.ndarray, couple_low: bool, couple_high: bool,
-                              periodic: bool, decouple_first_line: bool, scratch: dict) -> None:
+def solve_split_shifted_lines(comm, c: np.ndarray, lower: np.ndarray, upper: np.ndarray, couple_low: bool,
+                              couple_high: bool, periodic: bool, decouple_first_line: bool, scratch: dict,
+                              pivots: np.ndarray) -> None:
     """Solve in place the lines along the middle axis of the interior array ``c`` (s, m, t) whose rows are
     split over the ranks of ``comm`` (comm rank = block index): for every line (i, k),
     ``(A + (lam_a[i] + lam_b[k]) I) x = c[i, :, k]`` with A the tridiagonal rows lower/diag/upper (length
     m, this block's rows of the global operator; lower[0] and upper[m - 1] couple to the blocks below and
-    above where couple_low / couple_high).  The pressure-Poisson solve's split lines
-    (:class:`ibm_solver.ns.poisson.DirectPoissonSolver`), one per pair of modes of the two transformed axes.
+    above where couple_low / couple_high), the diagonal and shifts held by ``pivots`` =
+    :func:`split_shifted_pivots` (lam_a, lam_b, lower, diag, upper).  The pressure-Poisson solve's split
+    lines (:class:`ibm_solver.ns.poisson.DirectPoissonSolver`), one per pair of modes of the two transformed
+    axes.
 
-    Every line's block has its own factors (its shift), so the block solve (y), g and h of the module
-    docstring come from one elimination per line; the block keeps y in ``c`` and recomputes g and h after
-    the exchange (no field-sized scratch).  decouple_first_line: line (0, 0) is singular (both shifts 0):
-    its couplings are set to zero here, so its values come back as the block solve alone, which the
-    caller replaces.  Every block must hold at least one row.
+    Every line's block has its own factors (its shift), read from its reciprocal pivots, so the block solve
+    (y), g and h of the module docstring come from one elimination per line without a division; the block
+    keeps y in ``c`` and recomputes g and h after the exchange (no other field-sized scratch).
+    decouple_first_line: line (0, 0) is singular (both shifts 0): its couplings are set to zero here, so its
+    values come back as the block solve alone, which the caller replaces.  Every block must hold at least
+    one row.
     """
     s, m, t = c.shape
+    if pivots.shape != c.shape or pivots.dtype != np.float64:
+        raise ValueError(f"pivots must be a float64 array of shape {c.shape}")
     ends = _buffer(scratch, ("ends", "shifted"), (6, s, t))
-    _shifted_block_solve(c, lam_a, lam_b, lower, diag, upper, couple_low, couple_high, ends)
+    _shifted_block_solve(c, lower, upper, couple_low, couple_high, ends, pivots)
     if decouple_first_line:
         ends[2:, 0, 0] = 0.0
     below, above = exchange_ends(comm, ends, periodic, scratch, "shifted")
-    _shifted_block_combine(c, lam_a, lam_b, lower, diag, upper, couple_low, couple_high, below, above)
+    _shifted_block_combine(c, lower, upper, couple_low, couple_high, below, above, pivots)
+
+
+def split_shifted_pivots(lam_a: np.ndarray, lam_b: np.ndarray, lower: np.ndarray, diag: np.ndarray,
+                         upper: np.ndarray) -> np.ndarray:
+    """The reciprocal pivots of the block elimination of every line (i, k) of
+    :func:`solve_split_shifted_lines`: (len(lam_a), m, len(lam_b)), row j's
+    1 / (diag[j] + lam_a[i] + lam_b[k] - lower[j] upper[j-1] r_{j-1}) in the elimination's own order of
+    operations (the operator does not change between solves)."""
+    pivots = np.empty((len(lam_a), len(diag), len(lam_b)))
+    _split_pivots(np.ascontiguousarray(lam_a, dtype=np.float64), np.ascontiguousarray(lam_b, dtype=np.float64),
+                  np.ascontiguousarray(lower, dtype=np.float64), np.ascontiguousarray(diag, dtype=np.float64),
+                  np.ascontiguousarray(upper, dtype=np.float64), pivots)
+    return pivots
+
+
+@nb.njit(parallel=True, **_JIT)
+def _split_pivots(lam_a, lam_b, lower, diag, upper, r):
+    s, m, t = r.shape
+    for i in nb.prange(s):
+        for k in range(t):
+            r[i, 0, k] = 1.0 / (diag[0] + lam_a[i] + lam_b[k])
+        for j in range(1, m):
+            lj, dj, u_prev = lower[j], diag[j] + lam_a[i], upper[j - 1]
+            for k in range(t):
+                r[i, j, k] = 1.0 / (dj + lam_b[k] - lj * (u_prev * r[i, j - 1, k]))
 
 
 @nb.njit(**_JIT)
-def _shifted_factors(i, lam_a, lam_b, lower, diag, upper, couple_low, cp, g, c, solve):
-    """Forward elimination of the m rows of every line (i, k): cp[j, k] the eliminated upper coefficients,
-    g the forward pass of the right-hand side -lower[0] e_0 (zero without couple_low) and, if ``solve``,
-    c[i] the forward pass of the line's own right-hand side."""
+def _shifted_factors(i, lower, upper, couple_low, cp, g, c, solve, pivots):
+    """Forward elimination of the m rows of every line (i, k) with its reciprocal pivots pivots[i, :, k]:
+    cp[j, k] the eliminated upper coefficients, g the forward pass of the right-hand side -lower[0] e_0
+    (zero without couple_low) and, if ``solve``, c[i] the forward pass of the line's own right-hand side."""
     m, t = cp.shape
     g0 = -lower[0] if couple_low else 0.0
     for k in range(t):
-        r = 1.0 / (diag[0] + lam_a[i] + lam_b[k])
+        r = pivots[i, 0, k]
         cp[0, k] = upper[0] * r
         g[0, k] = g0 * r
         if solve:
             c[i, 0, k] *= r
     for j in range(1, m):
-        lj, dj, uj = lower[j], diag[j] + lam_a[i], upper[j]
+        lj, uj = lower[j], upper[j]
         for k in range(t):
-            r = 1.0 / (dj + lam_b[k] - lj * cp[j - 1, k])
+            r = pivots[i, j, k]
             cp[j, k] = uj * r
             g[j, k] = -lj * g[j - 1, k] * r
             if solve:
@@ -410,14 +440,14 @@ def _shifted_factors(i, lam_a, lam_b, lower, diag, upper, couple_low, cp, g, c, 
 
 
 @nb.njit(**_JIT)
-def _eliminated(i, lam_a, lam_b, lower, diag, upper, couple_low, couple_high, c, solve):
+def _eliminated(i, lower, upper, couple_low, couple_high, c, solve, pivots):
     """(cp, g, h) of the lines (i, :): :func:`_shifted_factors` into new (m, t) arrays cp and g, and h (t,)
     the last row of the coupling solution h, -upper[m-1] e_{m-1} eliminated (-cp[m-1]; zero without
     couple_high).  The back substitution continues h_j = -cp[j] h_{j+1}."""
     m, t = c.shape[1], c.shape[2]
     cp = np.empty((m, t))
     g = np.empty((m, t))
-    _shifted_factors(i, lam_a, lam_b, lower, diag, upper, couple_low, cp, g, c, solve)
+    _shifted_factors(i, lower, upper, couple_low, cp, g, c, solve, pivots)
     h = np.empty(t)
     for k in range(t):
         h[k] = -cp[m - 1, k] if couple_high else 0.0
@@ -425,11 +455,11 @@ def _eliminated(i, lam_a, lam_b, lower, diag, upper, couple_low, couple_high, c,
 
 
 @nb.njit(parallel=True, **_JIT)
-def _shifted_block_solve(c, lam_a, lam_b, lower, diag, upper, couple_low, couple_high, ends):
+def _shifted_block_solve(c, lower, upper, couple_low, couple_high, ends, pivots):
     """c[i, :, k] <- the block solve y of every line; ends[:, i, k] = (y_f, y_l, g_f, g_l, h_f, h_l)."""
     s, m, t = c.shape
     for i in nb.prange(s):
-        cp, g, h = _eliminated(i, lam_a, lam_b, lower, diag, upper, couple_low, couple_high, c, True)
+        cp, g, h = _eliminated(i, lower, upper, couple_low, couple_high, c, True, pivots)
         for k in range(t):
             ends[1, i, k] = c[i, m - 1, k]
             ends[3, i, k] = g[m - 1, k]
@@ -446,12 +476,12 @@ def _shifted_block_solve(c, lam_a, lam_b, lower, diag, upper, couple_low, couple
 
 
 @nb.njit(parallel=True, **_JIT)
-def _shifted_block_combine(c, lam_a, lam_b, lower, diag, upper, couple_low, couple_high, below, above):
+def _shifted_block_combine(c, lower, upper, couple_low, couple_high, below, above, pivots):
     """c[i, :, k] += below[i, k] g + above[i, k] h for every line, g and h recomputed from the same
     elimination as :func:`_shifted_block_solve` (the same digits)."""
     s, m, t = c.shape
     for i in nb.prange(s):
-        cp, g, h = _eliminated(i, lam_a, lam_b, lower, diag, upper, couple_low, couple_high, c, False)
+        cp, g, h = _eliminated(i, lower, upper, couple_low, couple_high, c, False, pivots)
         for k in range(t):
             c[i, m - 1, k] += below[i, k] * g[m - 1, k] + above[i, k] * h[k]
         for j in range(m - 2, -1, -1):

@@ -40,7 +40,7 @@ import scipy.sparse.linalg
 from .blas_threads import describe_kernels, openblas_kernels, openblas_thread_setters as _openblas_thread_setters
 from .eigen_transform import axis_operator, axis_pseudo_inverse, axis_transform, is_mirror_symmetric
 from .grid import Grid
-from .partitioned import solve_split_shifted_lines
+from .partitioned import solve_split_shifted_lines, split_shifted_pivots
 from .tridiagonal import (shifted_axis0_scratch, shifted_pivots, shifted_pivots_axis0, solve_shifted_lines,
                           solve_shifted_lines_axis0)
 
@@ -284,6 +284,7 @@ class DirectPoissonSolver:
         self._null_local = np.empty(nyl)
         self._null_line = np.empty(ny)
         self._x_home = [np.empty(self.shape) for _ in range(2)]
+        self._y_pivots = split_shifted_pivots(self.lam_x, self.lam_z, *self._y_rows)
         self._partition_scratch = {}
         self.products = DenseProducts(nb.get_num_threads())
         self._set_mean_weights(1)
@@ -297,10 +298,9 @@ class DirectPoissonSolver:
             mm.left(self.transform_x, False, source.reshape(nx, -1), u0.reshape(nx, -1))
             mm.right(self.transform_z, False, u0.reshape(-1, nz), t0.reshape(-1, nz))
             np.copyto(self._null_local, t0[0, :, 0])
-            lower, diag, upper = self._y_rows
-            solve_split_shifted_lines(dec.row_comm, t0, self.lam_x, self.lam_z, lower, diag, upper,
-                                      self._couple_low, self._couple_high, self.grid.y.periodic, True,
-                                      self._partition_scratch)
+            lower, _, upper = self._y_rows
+            solve_split_shifted_lines(dec.row_comm, t0, lower, upper, self._couple_low, self._couple_high,
+                                      self.grid.y.periodic, True, self._partition_scratch, self._y_pivots)
             dec.row_comm.Allgatherv(self._null_local,
                                     [self._null_line, self._null_counts, self._null_offsets, _mpi_double()])
             self._log_mean(self._null_line, rhs)
