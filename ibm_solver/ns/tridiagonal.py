@@ -25,6 +25,9 @@ run-time value LLVM cannot drop that select from the loop.
   :mod:`ibm_solver.ns.poisson`, :func:`solve_shifted_lines`).
 * :func:`_mixed_lines`: both in one pass over the rows, own factors on a span of lanes and the shared
   ones on the rest (a slab whose fixed rows lie in a few lanes, non-periodic).
+* :func:`_pivoted_lines`: every lane with its own factors, read as reciprocal pivots computed once
+  (:func:`shifted_pivots`, :func:`shifted_pivots_axis0`: the Poisson solver's non-periodic lines, whose
+  shifted rows do not change between solves), the digits of :func:`_own_lines`.
 
 The fixed rows are found by reading the mask eight bytes at a time (:func:`_bytes_set`): a slab, tile or
 row without a set word takes the shared factors, and only inside set words are single bytes read.
