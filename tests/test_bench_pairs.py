@@ -10,12 +10,17 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 
 
+def _pairs(*args, timeout=600):
+    """scripts/bench_pairs.py run with ``args`` (the repository as both trees unless --before is given)."""
+    trees = [] if "--before" in args else ["--before", str(REPO), "--after", str(REPO)]
+    return subprocess.run([sys.executable, str(REPO / "scripts" / "bench_pairs.py"), *trees, *args],
+                          capture_output=True, text=True, timeout=timeout)
+
+
 def test_bench_pairs_poisson_rows_and_json(tmp_path):
     out = tmp_path / "pairs.json"
-    proc = subprocess.run([sys.executable, str(REPO / "scripts" / "bench_pairs.py"), "--before", str(REPO),
-                           "--after", str(REPO), "--mode", "poisson", "--cells", "8000", "--steps", "1",
-                           "--pairs", "2", "--threads", "1", "--json", str(out)],
-                          capture_output=True, text=True, timeout=600)
+    proc = _pairs("--mode", "poisson", "--cells", "8000", "--steps", "1", "--pairs", "2", "--threads", "1",
+                  "--json", str(out))
     assert proc.returncode == 0, proc.stderr
     rows = re.findall(r"^\| (\d) \| (before then after|after then before) \| ([\d.]+) \| ([\d.]+) \|", proc.stdout, re.M)
     assert [(r[0], r[1]) for r in rows] == [("1", "before then after"), ("2", "after then before")]
@@ -29,8 +34,7 @@ def test_bench_pairs_poisson_rows_and_json(tmp_path):
 
 
 def test_bench_pairs_refuses_a_missing_tree(tmp_path):
-    proc = subprocess.run([sys.executable, str(REPO / "scripts" / "bench_pairs.py"), "--before",
-                           "no-such-revision-xyz", "--pairs", "1"], capture_output=True, text=True, timeout=120)
+    proc = _pairs("--before", "no-such-revision-xyz", "--pairs", "1", timeout=120)
     assert proc.returncode == 2
     assert "--before 'no-such-revision-xyz': neither a directory holding ibm_solver nor a git revision" in proc.stderr
     assert "Traceback" not in proc.stderr
@@ -39,10 +43,8 @@ def test_bench_pairs_refuses_a_missing_tree(tmp_path):
 @pytest.mark.mpi
 def test_bench_pairs_under_mpiexec(tmp_path):
     out = tmp_path / "pairs.json"
-    proc = subprocess.run([sys.executable, str(REPO / "scripts" / "bench_pairs.py"), "--before", str(REPO),
-                           "--after", str(REPO), "--mode", "bench", "--cells", "20000", "--steps", "1",
-                           "--pairs", "1", "--ranks", "2", "--json", str(out)],
-                          capture_output=True, text=True, timeout=600)
+    proc = _pairs("--mode", "bench", "--cells", "20000", "--steps", "1", "--pairs", "1", "--ranks", "2",
+                  "--json", str(out))
     assert proc.returncode == 0, proc.stderr
     assert "1 threads, 2 ranks (ns/cell/step)" in proc.stdout
     data = json.loads(out.read_text())
