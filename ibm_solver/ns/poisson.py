@@ -132,9 +132,10 @@ class DirectPoissonSolver:
     (:func:`~ibm_solver.ns.eigen_transform.axis_transform`: even and odd blocks on a mirror-symmetric axis
     unless ``mirror`` is false, else dense), their eigenvalues, the rows of the line axis and its
     pseudo-inverse (for the singular line; computed on the root and broadcast, so every rank uses the same
-    eigenvectors); on a non-periodic line axis the reciprocal pivots of every line's elimination
-    (:func:`~ibm_solver.ns.tridiagonal.shifted_pivots`, one float64 per cell: the lines' shifts do not change
-    between solves); work arrays and tiles.  ``solve`` allocates no arrays after its first call (the mirror
+    eigenvectors); the reciprocal pivots of every line's elimination, one float64 per cell, since the lines'
+    shifts do not change between solves (:func:`~ibm_solver.ns.tridiagonal.shifted_pivots` on a non-periodic
+    line axis; the split lines' block eliminations, :func:`~ibm_solver.ns.partitioned.split_shifted_pivots`,
+    on any); work arrays and tiles.  ``solve`` allocates no arrays after its first call (the mirror
     transforms' fold blocks).  ``line_axis`` names the axis of the lines, ``transforms`` the kind of each
     transformed axis.
 
