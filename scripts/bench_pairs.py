@@ -118,10 +118,10 @@ def main(argv=None) -> int:
     p.add_argument("--ranks", type=int, default=1, help="MPI ranks (mpiexec -n RANKS) per run")
     p.add_argument("--json", default=None, help="write every run to this file")
     args = p.parse_args(argv)
-    if args.threads is None:
-        args.threads = max(1, 2 // max(args.ranks, 1))
-    if args.pairs < 1 or args.threads < 1 or args.ranks < 1:
+    if args.pairs < 1 or args.ranks < 1 or (args.threads is not None and args.threads < 1):
         p.error("--pairs, --threads and --ranks must be at least 1")
+    if args.threads is None:
+        args.threads = max(1, 2 // args.ranks)
     args.mpiexec = shutil.which("mpiexec", path=os.pathsep.join((str(Path(sys.executable).parent),
                                                                  os.environ.get("PATH", ""))))
     if args.ranks > 1 and args.mpiexec is None:

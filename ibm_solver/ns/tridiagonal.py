@@ -181,7 +181,7 @@ def shifted_pivots(lam_a: np.ndarray, lam_b: np.ndarray, lower: np.ndarray, diag
     a line is 1 / (diag[k] + lam_a[p] + lam_b[q] - lower[k] upper[k-1] r_{k-1}), r_{k-1} the previous one:
     the elimination's own factors, computed once where the operator does not change between solves."""
     n = len(diag)
-    line, lam_a, lam_b = _pivot_line(lam_a, lam_b, lower, diag, upper)
+    line, lam_a, lam_b = _line_rows(n, len(lam_a), len(lam_b), lam_a, lam_b, lower, diag, upper, False)
     pivots = np.zeros((len(lam_a), -(-len(lam_b) // tile), n, tile))
     _tile_pivots(pivots, lam_a, lam_b, line)
     return pivots
@@ -220,19 +220,10 @@ def shifted_pivots_axis0(lam_a: np.ndarray, lam_b: np.ndarray, lower: np.ndarray
                          upper: np.ndarray) -> np.ndarray:
     """The reciprocal pivots of the non-periodic lines of :func:`solve_shifted_lines_axis0`: a float64 array of
     c's shape (n, na, nb), as in :func:`shifted_pivots`."""
-    line, lam_a, lam_b = _pivot_line(lam_a, lam_b, lower, diag, upper)
+    line, lam_a, lam_b = _line_rows(len(diag), len(lam_a), len(lam_b), lam_a, lam_b, lower, diag, upper, False)
     pivots = np.empty((len(diag), len(lam_a), len(lam_b)))
     _axis0_pivots(pivots, lam_a, lam_b, line)
     return pivots
-
-
-def _pivot_line(lam_a, lam_b, lower, diag, upper):
-    n = len(diag)
-    lower = _coefficients(lower, n, "lower")
-    diag = _coefficients(diag, n, "diag")
-    upper = _coefficients(upper, n, "upper")
-    lam_a, lam_b = _coefficients(lam_a, len(lam_a), "lam_a"), _coefficients(lam_b, len(lam_b), "lam_b")
-    return (0, n - 1, n - 1, False, lower, diag, upper), lam_a, lam_b
 
 
 def _check_pivots(pivots, shape, periodic):
@@ -247,6 +238,11 @@ def _shifted_line(c, n, na, nbl, lam_a, lam_b, lower, diag, upper, periodic):
     periodic, lower, diag, upper) over the n rows of a line."""
     if c.ndim != 3 or not c.flags.c_contiguous or c.dtype != np.float64:
         raise ValueError("c must be a C-contiguous 3D float64 array")
+    return _line_rows(n, na, nbl, lam_a, lam_b, lower, diag, upper, periodic)
+
+
+def _line_rows(n, na, nbl, lam_a, lam_b, lower, diag, upper, periodic):
+    """(line, lam_a, lam_b) of :func:`_shifted_line`, the coefficients and shifts checked."""
     lower = _coefficients(lower, n, "lower")
     diag = _coefficients(diag, n, "diag")
     upper = _coefficients(upper, n, "upper")
