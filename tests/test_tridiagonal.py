@@ -310,3 +310,26 @@ def test_lines_without_fixed_rows_keep_their_digits_beside_fixed_lines(axis):
     halo_only = rhs.copy()
     solve_along_axis(axis, lower, diag, upper, halo_only, lo, hi, False, fixed=outside, work=allocate_work(shape))
     assert np.array_equal(halo_only, plain)
+
+
+@pytest.mark.parametrize("rows", [(1, 4), (4, 9), (9, 12)])
+def test_fixed_lines_have_the_same_digits_in_every_layout(rows):
+    """The same lines laid along axis 0, 1 or 2 (the slab kernels, whose lanes take the shared factors up
+    to the slab's first fixed row and their own after it, and the tiles, whose lanes take their own
+    factors throughout) come out bit for bit the same, with the fixed rows starting at the first solved
+    row, inside the lines or near their end."""
+    n, lanes = 13, (9, 11)
+    rng = np.random.default_rng(17 + rows[0])
+    lower, diag, upper = _coefficients(rng, n)
+    rhs = rng.standard_normal((n,) + lanes)
+    fixed = np.zeros(rhs.shape, dtype=bool)
+    fixed[rows[0]:rows[1], 3:6, 2:9] = rng.random((rows[1] - rows[0], 3, 7)) < 0.6
+    fixed[rows[0], 4, 4] = True
+    results = []
+    for axis in range(3):
+        order = {0: (0, 1, 2), 1: (1, 0, 2), 2: (1, 2, 0)}[axis]   # moves the line axis to ``axis``
+        x = np.transpose(rhs, order).copy()
+        f = np.transpose(fixed, order).copy()
+        solve_along_axis(axis, lower, diag, upper, x, 1, n - 2, False, fixed=f, work=allocate_work(x.shape))
+        results.append(np.transpose(x, np.argsort(order)))
+    assert np.array_equal(results[0], results[1]) and np.array_equal(results[0], results[2])

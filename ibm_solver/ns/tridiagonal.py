@@ -24,13 +24,16 @@ run-time value LLVM cannot drop that select from the loop.
   lane, either to identity rows by a mask (``fixed``) or by a shift of the diagonal (the z lines of
   :mod:`ibm_solver.ns.poisson`, :func:`solve_shifted_lines`).
 * :func:`_mixed_lines`: both in one pass over the rows, own factors on a span of lanes and the shared
-  ones on the rest (a slab whose fixed rows lie in a few lanes, non-periodic).
+  ones on the rest (a slab whose fixed rows lie in a few lanes, non-periodic); every lane takes the shared
+  factors up to the slab's first fixed row, where the own ones are the same numbers.
 * :func:`_pivoted_lines`: every lane with its own factors, read as reciprocal pivots computed once
   (:func:`shifted_pivots`, :func:`shifted_pivots_axis0`: the Poisson solver's non-periodic lines, whose
   shifted rows do not change between solves), the digits of :func:`_own_lines`.
 
 The fixed rows are found by reading the mask eight bytes at a time (:func:`_bytes_set`): a slab, tile or
-row without a set word takes the shared factors, and only inside set words are single bytes read.
+row without a set word takes the shared factors, and only inside set words are single bytes read.  For the
+lines along axis 0, whose rows lie a whole x-slab apart, the rows of the mask holding a set word are first
+marked in one pass in memory order (:func:`_mark_rows`).
 
 Two layouts map the lines of the halo-layout array onto lanes:
 
@@ -122,7 +125,12 @@ def solve_along_axis(axis: int, lower: np.ndarray, diag: np.ndarray, upper: np.n
     if has_mask:
         mask = _lines_view(mask, view)
     if axis < 2:
-        _sweep_slabs(y, mask, has_mask, words, axis, rhs.shape[axis], line, factors, work, target, accumulate)
+        rows_set = _NO_ROWS
+        if has_mask and axis == 0:
+            rows_set = _row_flags(rhs.shape)
+            _mark_rows(words, s1, s2, rows_set)
+        _sweep_slabs(y, mask, has_mask, words, rows_set, axis, rhs.shape[axis], line, factors, work, target,
+                     accumulate)
     else:
         _sweep_tiles(y, s0, s1, mask, has_mask, words, line, factors, work, _tile_sizes(s1), target, accumulate)
 
@@ -259,6 +267,16 @@ def _check_scratch(scratch, columns, name):
 
 _NO_MASK = np.zeros((1, 1, 1), dtype=np.uint8)
 _NO_WORDS = np.zeros(1, dtype=np.uint64)
+_NO_ROWS = np.zeros((0, 0), dtype=np.uint8)
+_ROW_FLAGS: dict[tuple[int, int], np.ndarray] = {}
+
+
+def _row_flags(shape: tuple[int, int, int]) -> np.ndarray:
+    """The (s0, s1) uint8 buffer of :func:`_mark_rows` for arrays of ``shape``, allocated once per shape."""
+    key = shape[:2]
+    if key not in _ROW_FLAGS:
+        _ROW_FLAGS[key] = np.zeros(key, dtype=np.uint8)
+    return _ROW_FLAGS[key]
 
 
 def _check_rhs(rhs):
@@ -534,28 +552,44 @@ def _pivoted_lines(x, j, inv, b0, b1, line):
 
 
 @nb.njit(inline="always", **_JIT)
-def _mixed_lines(x, j, mask, cp, b0, b1, lanes, line, factors, t, accumulate):
+def _mixed_lines(x, j, mask, cp, b0, b1, lanes, first_fixed, line, factors, t, accumulate):
     """Lanes 1..lanes of the non-periodic lines x[m, j, b] in one pass over the rows: lanes b0..b1 with
     their own factors cp[m, 0, b] and identity rows where mask[m, j, b] is set (as :func:`_own_lines`),
     the others with the shared ``factors`` (as :func:`_shared_lines`), each lane with the same digits as
     those kernels give it.  Each row is read once, where the two kernels one after the other would
-    stream the slab's rows two or three times.  ``accumulate`` as in :func:`_shared_lines`."""
+    stream the slab's rows two or three times.  No lane has a fixed row before row ``first_fixed``, so
+    the own factors of rows lo..first_fixed-1 are the shared ones, in the same arithmetic: those rows
+    take the shared factors on every lane.  ``accumulate`` as in :func:`_shared_lines`."""
     lo, last, _, _, lower, diag, upper = line
     shared_cp, inv = factors[0], factors[1]
+    all0, all1 = np.uint64(1), np.uint64(lanes + 1)
     before0, before1 = np.uint64(1), np.uint64(b0)
     own0, own1 = np.uint64(b0), np.uint64(b1 + 1)
     after0, after1 = np.uint64(b1 + 1), np.uint64(lanes + 1)
-    s = inv[lo]
-    for b in range(before0, before1):
-        x[lo, j, b] *= s
-    for b in range(own0, own1):
-        _, d, u = _row(lower, diag, upper, lo, False, mask, lo, j, b)
-        rden = 1.0 / d
-        cp[lo, 0, b] = u * rden
-        x[lo, j, b] *= rden
-    for b in range(after0, after1):
-        x[lo, j, b] *= s
-    for m in range(lo + 1, last + 1):
+    own_from = max(first_fixed, lo + 1)    # the first row whose own lanes take their own factors
+    if first_fixed > lo:
+        s = inv[lo]
+        for b in range(all0, all1):
+            x[lo, j, b] *= s
+        for m in range(lo + 1, min(first_fixed, last + 1)):
+            a, s = lower[m], inv[m]
+            for b in range(all0, all1):
+                x[m, j, b] = (x[m, j, b] - a * x[m - 1, j, b]) * s
+        c = shared_cp[own_from - 1]
+        for b in range(own0, own1):
+            cp[own_from - 1, 0, b] = c
+    else:
+        s = inv[lo]
+        for b in range(before0, before1):
+            x[lo, j, b] *= s
+        for b in range(own0, own1):
+            _, d, u = _row(lower, diag, upper, lo, False, mask, lo, j, b)
+            rden = 1.0 / d
+            cp[lo, 0, b] = u * rden
+            x[lo, j, b] *= rden
+        for b in range(after0, after1):
+            x[lo, j, b] *= s
+    for m in range(own_from, last + 1):
         a, s = lower[m], inv[m]
         for b in range(before0, before1):
             x[m, j, b] = (x[m, j, b] - a * x[m - 1, j, b]) * s
@@ -567,18 +601,22 @@ def _mixed_lines(x, j, mask, cp, b0, b1, lanes, line, factors, t, accumulate):
         for b in range(after0, after1):
             x[m, j, b] = (x[m, j, b] - a * x[m - 1, j, b]) * s
     if accumulate:
-        for b in range(before0, after1):
+        for b in range(all0, all1):
             t[last, j, b] += x[last, j, b]
     for m in range(last - 1, lo - 1, -1):
         c = shared_cp[m]
-        for b in range(before0, before1):
-            x[m, j, b] -= c * x[m + 1, j, b]
-        for b in range(own0, own1):
-            x[m, j, b] -= cp[m, 0, b] * x[m + 1, j, b]
-        for b in range(after0, after1):
-            x[m, j, b] -= c * x[m + 1, j, b]
+        if m < own_from - 1:
+            for b in range(all0, all1):
+                x[m, j, b] -= c * x[m + 1, j, b]
+        else:
+            for b in range(before0, before1):
+                x[m, j, b] -= c * x[m + 1, j, b]
+            for b in range(own0, own1):
+                x[m, j, b] -= cp[m, 0, b] * x[m + 1, j, b]
+            for b in range(after0, after1):
+                x[m, j, b] -= c * x[m + 1, j, b]
         if accumulate:
-            for b in range(before0, after1):
+            for b in range(all0, all1):
                 t[m, j, b] += x[m, j, b]
 
 
@@ -594,6 +632,17 @@ def _bytes_set(words, b0, b1):
     for w in range(np.uint64(b0) >> np.uint64(3), w1 + np.uint64(1)):
         acc |= words[w]
     return acc != 0
+
+
+@nb.njit(parallel=True, **_JIT)
+def _mark_rows(words, s1, s2, rows_set):
+    """rows_set[i, j] = whether the mask row (i, j, 1..s2-2) may hold a set value (:func:`_bytes_set` over
+    its bytes), for i = 1..s0-2, j = 1..s1-2: one pass in memory order, so that the lines along axis 0, whose
+    rows lie a whole x-slab apart, read the mask only in the rows it marks."""
+    for i in nb.prange(1, rows_set.shape[0] - 1):
+        for j in range(1, s1 - 1):
+            b0 = (i * s1 + j) * s2
+            rows_set[i, j] = _bytes_set(words, b0 + 1, b0 + s2 - 2)
 
 
 @nb.njit(inline="always", **_JIT)
@@ -614,24 +663,33 @@ def _set_lanes(mask, m, j, words, first, lanes, kmin, kmax):
 
 
 @nb.njit(inline="always", **_JIT)
-def _slab_lines(x, j, mask, has_mask, words, byte0, row_bytes, line, factors, work, region, t, accumulate):
+def _slab_lines(x, j, mask, has_mask, words, rows_set, byte0, row_bytes, line, factors, work, region, t,
+                accumulate):
     """The lines of one slab: row m, lane k at x[m, j, k], lanes k = 1..x.shape[2] - 2.  The lanes
     kmin..kmax spanning the slab's fixed rows (mask in x's layout; its row m lies at the flat bytes
-    byte0 + m row_bytes + k of ``words``) take per-lane factors in
+    byte0 + m row_bytes + k of ``words``; with a non-empty ``rows_set`` (:func:`_mark_rows`) only the rows m
+    with rows_set[m, j] set are read) take per-lane factors in
     work[region .. region + 2 x.shape[0] x.shape[2]) (cp, then q); the other lanes the shared
     factors.  ``accumulate``: the solution is added to t (x's layout)."""
     lo, hi = line[0], line[2]
     rows, lanes = x.shape[0], x.shape[2] - 2
     kmin, kmax = lanes + 1, 0
+    first_fixed = hi + 1
     if has_mask:
+        flagged = rows_set.shape[0] > 0
         for m in range(lo, hi + 1):
-            kmin, kmax = _set_lanes(mask, m, j, words, byte0 + m * row_bytes, lanes, kmin, kmax)
+            if flagged and not rows_set[m, j]:
+                continue
+            k0, k1 = _set_lanes(mask, m, j, words, byte0 + m * row_bytes, lanes, lanes + 1, 0)
+            if k0 <= k1:
+                first_fixed = min(first_fixed, m)
+                kmin, kmax = min(kmin, k0), max(kmax, k1)
     n = rows * (lanes + 2)
     if kmin > kmax:
         _shared_lines(x, j, 1, lanes, line, factors, t, accumulate)
     elif not line[3]:
         cp = work[region:region + n].reshape((rows, 1, lanes + 2))
-        _mixed_lines(x, j, mask, cp, kmin, kmax, lanes, line, factors, t, accumulate)
+        _mixed_lines(x, j, mask, cp, kmin, kmax, lanes, first_fixed, line, factors, t, accumulate)
     else:
         if kmin > 1:
             _shared_lines(x, j, 1, kmin - 1, line, factors, t, accumulate)
@@ -699,21 +757,23 @@ def _slab_tiles(y, i, s1, mask, has_mask, words, line, factors, work, region, ti
 # --------------------------------------------------------------------------- sweeps
 
 @nb.njit(parallel=True, **_JIT)
-def _sweep_slabs(y, mask, has_mask, words, axis, rows, line, factors, work, target, accumulate):
+def _sweep_slabs(y, mask, has_mask, words, rows_set, axis, rows, line, factors, work, target, accumulate):
     """Lines along axis 0 or 1 of a halo-layout array (y, mask, target: view ``axis`` of
-    :func:`_lines_view`; rows: its shape along ``axis``).  Axis 0: slab j is y[., j, .]; axis 1:
+    :func:`_lines_view`; rows: its shape along ``axis``; rows_set: :func:`_mark_rows` of the mask along axis 0,
+    else empty).  Axis 0: slab j is y[., j, .]; axis 1:
     slab i is the view y[i rows .. (i + 1) rows] with j = 0.  Slab p's per-lane factors in
     work[2 p rows y.shape[2] ..).  ``accumulate``: the solution is added to target."""
     slabs = y.shape[1] - 2 if axis == 0 else y.shape[0] // rows - 2
     for p in nb.prange(1, slabs + 1):
         region = 2 * p * rows * y.shape[2]
         if axis == 0:
-            _slab_lines(y, p, mask, has_mask, words, p * y.shape[2], y.shape[1] * y.shape[2], line, factors, work,
-                        region, target, accumulate)
+            _slab_lines(y, p, mask, has_mask, words, rows_set, p * y.shape[2], y.shape[1] * y.shape[2], line,
+                        factors, work, region, target, accumulate)
         else:
             a, b = p * rows, (p + 1) * rows
-            _slab_lines(y[a:b], 0, mask[a:b] if has_mask else mask, has_mask, words, a * y.shape[2], y.shape[2],
-                        line, factors, work, region, target[a:b], accumulate)
+            _slab_lines(y[a:b], 0, mask[a:b] if has_mask else mask, has_mask, words, rows_set, a * y.shape[2],
+                        y.shape[2], line, factors, work, region, target[a:b], accumulate)
+
 
 
 @nb.njit(inline="always", **_JIT)
@@ -745,8 +805,8 @@ def _sweep_axes12(y, s0, s1, mask, has_mask, words, line1, factors1, line2, fact
         region = 2 * i * s1 * s2
         a, b = i * s1, (i + 1) * s1
         fixed = has_mask and _bytes_set(words, (a + 1) * s2, (b - 1) * s2 - 1)
-        _slab_lines(y[a:b], 0, mask[a:b] if fixed else mask, fixed, words, a * s2, s2, line1, factors1, work,
-                    region, y[a:b], False)
+        _slab_lines(y[a:b], 0, mask[a:b] if fixed else mask, fixed, words, _NO_ROWS, a * s2, s2, line1, factors1,
+                    work, region, y[a:b], False)
         _slab_tiles(y, i, s1, mask, fixed, words, line2, factors2, work, region, tiles[0] if fixed else tiles[1],
                     target, accumulate)
 
