@@ -63,7 +63,14 @@ def work_size(shape: tuple[int, int, int]) -> int:
     """Number of float64 elements ``work`` needs for a halo-layout array of ``shape``: two
     field-sized slabs (per-lane elimination factors or tiles; each slab of lines has its own region
     of ``2 rows shape[2]`` elements, rows = shape[axis] along axes 0 and 1, shape[1] for the tiles
-    of axis 2) plus three 1D coefficient rows."""
+    of axis 2), three 1D coefficient rows, and the (shape[0], shape[1]) bytes of the mask's row flags
+    (:func:`_row_flags`)."""
+    s0, s1, _ = shape
+    return _flags_start(shape) + -(-s0 * s1 // 8)
+
+
+def _flags_start(shape):
+    """Where the row flags (:func:`_row_flags`) begin in ``work``: after the slabs and coefficient rows."""
     s0, s1, s2 = shape
     return 2 * s0 * s1 * s2 + 3 * (max(shape) + 2)
 
@@ -127,7 +134,7 @@ def solve_along_axis(axis: int, lower: np.ndarray, diag: np.ndarray, upper: np.n
     if axis < 2:
         rows_set = _NO_ROWS
         if has_mask and axis == 0:
-            rows_set = _row_flags(rhs.shape)
+            rows_set = _row_flags(work, rhs.shape)
             _mark_rows(words, s1, s2, rows_set)
         _sweep_slabs(y, mask, has_mask, words, rows_set, axis, rhs.shape[axis], line, factors, work, target,
                      accumulate)
@@ -268,15 +275,14 @@ def _check_scratch(scratch, columns, name):
 _NO_MASK = np.zeros((1, 1, 1), dtype=np.uint8)
 _NO_WORDS = np.zeros(1, dtype=np.uint64)
 _NO_ROWS = np.zeros((0, 0), dtype=np.uint8)
-_ROW_FLAGS: dict[tuple[int, int], np.ndarray] = {}
 
 
-def _row_flags(shape: tuple[int, int, int]) -> np.ndarray:
-    """The (s0, s1) uint8 buffer of :func:`_mark_rows` for arrays of ``shape``, allocated once per shape."""
-    key = shape[:2]
-    if key not in _ROW_FLAGS:
-        _ROW_FLAGS[key] = np.zeros(key, dtype=np.uint8)
-    return _ROW_FLAGS[key]
+def _row_flags(work, shape: tuple[int, int, int]) -> np.ndarray:
+    """The (s0, s1) uint8 row flags of :func:`_mark_rows` for arrays of ``shape``, a view of ``work``'s last
+    elements (:func:`work_size`)."""
+    s0, s1 = shape[0], shape[1]
+    start = _flags_start(shape)
+    return work[start:start + -(-s0 * s1 // 8)].view(np.uint8)[:s0 * s1].reshape(s0, s1)
 
 
 def _check_rhs(rhs):
