@@ -314,10 +314,9 @@ def test_lines_without_fixed_rows_keep_their_digits_beside_fixed_lines(axis):
 
 @pytest.mark.parametrize("rows", [(1, 4), (4, 9), (9, 12)])
 def test_fixed_lines_have_the_same_digits_in_every_layout(rows):
-    """The same lines laid along axis 0, 1 or 2 (the slab kernels, whose lanes take the shared factors up
-    to the slab's first fixed row and their own after it, and the tiles, whose lanes take their own
-    factors throughout) come out bit for bit the same, with the fixed rows starting at the first solved
-    row, inside the lines or near their end."""
+    """The same lines laid along axis 0, 1 or 2 (the slabs, whose own factors span a slab's lanes with fixed
+    rows, and the tiles of the contiguous axis, whose span is the tile's lines) come out bit for bit the
+    same, with the fixed rows starting at the first solved row, inside the lines or near their end."""
     n, lanes = 13, (9, 11)
     rng = np.random.default_rng(17 + rows[0])
     lower, diag, upper = _coefficients(rng, n)
@@ -333,3 +332,66 @@ def test_fixed_lines_have_the_same_digits_in_every_layout(rows):
         solve_along_axis(axis, lower, diag, upper, x, 1, n - 2, False, fixed=f, work=allocate_work(x.shape))
         results.append(np.transpose(x, np.argsort(order)))
     assert np.array_equal(results[0], results[1]) and np.array_equal(results[0], results[2])
+
+
+def _viscous_rows(size, ratio):
+    """Rows of an implicit viscous sweep on a stretched axis: 1 + beta (L) with beta / dx^2 about ``ratio``."""
+    widths = 1.0 + 0.5 * np.sin(np.linspace(0.0, 3.0, size))
+    lower = -ratio / widths
+    upper = -ratio / np.roll(widths, -1)
+    return lower, 1.0 - lower - upper, upper
+
+
+def _own_factors_throughout(lower, diag, upper, rhs, fixed, lo, hi):
+    """Lines along axis 0 of ``rhs`` with every lane's own factors over the whole line (the per-lane
+    kernel): the reference digits of the masked sweeps."""
+    from ibm_solver.ns import tridiagonal
+
+    n = rhs.shape[0]
+    x = rhs.reshape(n, 1, -1).copy()
+    mask = fixed.reshape(n, 1, -1).astype(np.float64)
+    cp, q = np.zeros_like(x), np.zeros_like(x)
+    line = (lo, hi, hi, False, lower, diag, upper)
+    tridiagonal._own_lines(x, 0, False, mask, cp, q, 0, x.shape[2] - 1, line, x, False)
+    return x.reshape(rhs.shape)
+
+
+@pytest.mark.parametrize("ratio", [2e-4, 0.3, 40.0])
+def test_masked_sweeps_have_the_digits_of_own_factors_throughout(ratio):
+    """Lanes with fixed rows take their own factors only from the slab's first fixed row to where those
+    factors are the shared ones again (which after an identity row takes a few rows for weak coupling and
+    many for strong): along axis 0, 1 and 2 the lines come out bit for bit as with every lane's own factors
+    over the whole line."""
+    n, lanes = 40, (9, 11)
+    rng = np.random.default_rng(5)
+    lower, diag, upper = _viscous_rows(n, ratio)
+    rhs = rng.standard_normal((n,) + lanes)
+    fixed = np.zeros(rhs.shape, dtype=bool)
+    fixed[14:18, 3:6, 2:9] = rng.random((4, 3, 7)) < 0.5
+    fixed[16, 4, 4] = fixed[30, 2, 3] = True
+    expected = _own_factors_throughout(lower, diag, upper, rhs, fixed, 1, n - 2)
+    interior = (slice(1, n - 1), slice(1, lanes[0] - 1), slice(1, lanes[1] - 1))
+    for axis in range(3):
+        order = {0: (0, 1, 2), 1: (1, 0, 2), 2: (1, 2, 0)}[axis]
+        x = np.transpose(rhs, order).copy()
+        f = np.transpose(fixed, order).copy()
+        solve_along_axis(axis, lower, diag, upper, x, 1, n - 2, False, fixed=f, work=allocate_work(x.shape))
+        got = np.transpose(x, np.argsort(order))
+        assert np.array_equal(got[interior], expected[interior]), axis
+
+
+def test_own_factors_meet_the_shared_ones_a_few_rows_after_a_fixed_row():
+    """For the weak coupling of a high-Reynolds-number viscous sweep the factors restarted after a fixed row
+    equal the shared ones bit for bit within a few rows (own_end of the factors), so the lanes through a thin
+    body take their own factors over a few rows, not to the end of the line; for strong coupling later."""
+    from ibm_solver.ns.tridiagonal import _prepare
+
+    n = 200
+    for ratio, most in ((2e-4, 4), (40.0, n)):
+        lower, diag, upper = _viscous_rows(n, ratio)
+        _, factors = _prepare(lower, diag, upper, 1, n - 2, False, np.empty(4 * (n + 2)))
+        own_end = factors[4][1:n - 1]
+        rows = np.arange(1, n - 1)
+        assert np.all(own_end >= rows) and np.all(np.diff(own_end) >= 0)
+        assert own_end[0] >= 2 and np.max(own_end - rows) <= most
+    assert np.max(own_end - rows) > 4   # strong coupling: own factors over more rows

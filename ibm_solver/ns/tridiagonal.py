@@ -24,8 +24,10 @@ run-time value LLVM cannot drop that select from the loop.
   lane, either to identity rows by a mask (``fixed``) or by a shift of the diagonal (the z lines of
   :mod:`ibm_solver.ns.poisson`, :func:`solve_shifted_lines`).
 * :func:`_mixed_lines`: both in one pass over the rows, own factors on a span of lanes and the shared
-  ones on the rest (a slab whose fixed rows lie in a few lanes, non-periodic); every lane takes the shared
-  factors up to the slab's first fixed row, where the own ones are the same numbers.
+  ones on the rest (a slab or tile whose fixed rows lie in a few lanes, non-periodic); every lane takes the
+  shared factors up to the slab's first fixed row, where the own ones are the same numbers, and again from
+  where the own factors, restarted after the last fixed row, meet the shared ones bit for bit (a few rows
+  for the weak coupling of a viscous sweep at high Reynolds number; :func:`_factor` tabulates where).
 * :func:`_pivoted_lines`: every lane with its own factors, read as reciprocal pivots computed once
   (:func:`shifted_pivots`, :func:`shifted_pivots_axis0`: the Poisson solver's non-periodic lines, whose
   shifted rows do not change between solves), the digits of :func:`_own_lines`.
@@ -63,8 +65,8 @@ def work_size(shape: tuple[int, int, int]) -> int:
     """Number of float64 elements ``work`` needs for a halo-layout array of ``shape``: two
     field-sized slabs (per-lane elimination factors or tiles; each slab of lines has its own region
     of ``2 rows shape[2]`` elements, rows = shape[axis] along axes 0 and 1, shape[1] for the tiles
-    of axis 2), three 1D coefficient rows, and the (shape[0], shape[1]) bytes of the mask's row flags
-    (:func:`_row_flags`)."""
+    of axis 2), four 1D rows of the factors (:func:`_prepare`), and the (shape[0], shape[1]) bytes of
+    the mask's row flags (:func:`_row_flags`)."""
     s0, s1, _ = shape
     return _flags_start(shape) + -(-s0 * s1 // 8)
 
@@ -72,7 +74,7 @@ def work_size(shape: tuple[int, int, int]) -> int:
 def _flags_start(shape):
     """Where the row flags (:func:`_row_flags`) begin in ``work``: after the slabs and coefficient rows."""
     s0, s1, s2 = shape
-    return 2 * s0 * s1 * s2 + 3 * (max(shape) + 2)
+    return 2 * s0 * s1 * s2 + 4 * (max(shape) + 2)
 
 
 def allocate_work(shape: tuple[int, int, int]) -> np.ndarray:
@@ -356,7 +358,7 @@ def _prepared_sweep(axis, sweep, rhs):
         raise ValueError(f"axis {axis}: need 1 <= lo <= hi <= {size - 2} (lo < hi if periodic), "
                          f"got lo={lo}, hi={hi}")
     return _prepare(_coefficients(lower, size, "lower"), _coefficients(diag, size, "diag"),
-                    _coefficients(upper, size, "upper"), lo, hi, periodic, np.empty(3 * (size + 2)))
+                    _coefficients(upper, size, "upper"), lo, hi, periodic, np.empty(4 * (size + 2)))
 
 
 def _lines_view(a, view):
@@ -378,28 +380,36 @@ def _tile_sizes(s1):
 
 def _prepare(lower, diag, upper, lo, hi, periodic, rows):
     """(line, factors) of one sweep: line = (lo, last, hi, periodic, lower, diag, upper), last the
-    last row of the reduced system; factors = (cp, inv, q, d_hi) of :func:`_factor`, in ``rows``
-    (flat, >= 3 (size + 2) elements)."""
+    last row of the reduced system; factors = (cp, inv, q, d_hi, own_end) of :func:`_factor`, in ``rows``
+    (flat, >= 4 (size + 2) elements; own_end as int64)."""
     last = hi - 1 if periodic else hi
     n1 = lower.size + 2
     cp, inv, q = rows[:n1], rows[n1:2 * n1], rows[2 * n1:3 * n1]
-    d_hi = _factor(lower, diag, upper, lo, last, hi, periodic, cp, inv, q)
-    return (lo, last, hi, bool(periodic), lower, diag, upper), (cp, inv, q, d_hi)
+    own_end = rows[3 * n1:4 * n1].view(np.int64)
+    d_hi = _factor(lower, diag, upper, lo, last, hi, periodic, cp, inv, q, own_end)
+    return (lo, last, hi, bool(periodic), lower, diag, upper), (cp, inv, q, d_hi, own_end)
 
 
 # --------------------------------------------------------------------------- line kernels
 
 @nb.njit(**_JIT)
-def _factor(lower, diag, upper, lo, last, hi, periodic, cp, inv, q):
+def _factor(lower, diag, upper, lo, last, hi, periodic, cp, inv, q, own_end):
     """Thomas factors of rows lo..last: inv[m] = 1/pivot, cp[m] = upper[m]/pivot.
     Periodic: q solves the reduced system with minus the x[hi] column as right-hand side;
-    returns 1 / (diag[hi] + lower[hi] q[last] + upper[hi] q[lo]) (else 0)."""
+    returns 1 / (diag[hi] + lower[hi] q[last] + upper[hi] q[lo]) (else 0).
+    Non-periodic: own_end[f] (f = lo..last) = the last row at which the own factors of a line whose fixed
+    rows all lie at rows <= f can differ from the shared ones (:func:`_restart_end`, its running max)."""
     inv[lo] = 1.0 / diag[lo]
     cp[lo] = upper[lo] * inv[lo]
     for m in range(lo + 1, last + 1):
         inv[m] = 1.0 / (diag[m] - lower[m] * cp[m - 1])
         cp[m] = upper[m] * inv[m]
     if not periodic:
+        end = lo
+        for f in range(lo, last + 1):
+            if end < last:
+                end = max(end, f, _restart_end(lower, diag, upper, f + 1, last, cp))
+            own_end[f] = end
         return 0.0
     for m in range(lo, last + 1):
         c = 0.0
@@ -415,12 +425,30 @@ def _factor(lower, diag, upper, lo, last, hi, periodic, cp, inv, q):
 
 
 @nb.njit(inline="always", **_JIT)
+def _restart_end(lower, diag, upper, s, last, cp):
+    """The first row m >= s at which the factor upper[m] / pivot of the rows s..last solved on their own
+    (row s - 1 fixed: an identity row, so the elimination starts afresh at row s, in the arithmetic of
+    :func:`_own_lines`) equals the shared cp[m] bit for bit; ``last`` where none does.  From there on the two
+    are the same numbers: each factor is a function of the one before it.  Rows before it need the own
+    factors in the elimination, and row m itself in the forward pass (its pivot is computed from the row
+    before)."""
+    if s > last:
+        return last
+    c = upper[s] * (1.0 / diag[s])
+    m = s
+    while c != cp[m] and m < last:
+        m += 1
+        c = upper[m] * (1.0 / (diag[m] - lower[m] * c))
+    return m
+
+
+@nb.njit(inline="always", **_JIT)
 def _shared_lines(x, j, b0, b1, line, factors, t, accumulate):
     """Lanes b0..b1 of the lines x[m, j, b], rows lo..hi of ``line``, with the shared
     ``factors`` of :func:`_factor`.  ``accumulate``: t[m, j, b] += the solution, as each row's
     value becomes final (t in x's layout)."""
     lo, last, hi, periodic, lower, _, upper = line
-    cp, inv, q, d_hi = factors
+    cp, inv, q, d_hi = factors[0], factors[1], factors[2], factors[3]
     lane0, lane1 = np.uint64(b0), np.uint64(b1 + 1)
     s = inv[lo]
     for b in range(lane0, lane1):
@@ -558,21 +586,23 @@ def _pivoted_lines(x, j, inv, b0, b1, line):
 
 
 @nb.njit(inline="always", **_JIT)
-def _mixed_lines(x, j, mask, cp, b0, b1, lanes, first_fixed, line, factors, t, accumulate):
-    """Lanes 1..lanes of the non-periodic lines x[m, j, b] in one pass over the rows: lanes b0..b1 with
+def _mixed_lines(x, j, mask, cp, l0, l1, b0, b1, first_fixed, last_fixed, line, factors, t, accumulate):
+    """Lanes l0..l1 of the non-periodic lines x[m, j, b] in one pass over the rows: lanes b0..b1 with
     their own factors cp[m, 0, b] and identity rows where mask[m, j, b] is set (as :func:`_own_lines`),
     the others with the shared ``factors`` (as :func:`_shared_lines`), each lane with the same digits as
     those kernels give it.  Each row is read once, where the two kernels one after the other would
-    stream the slab's rows two or three times.  No lane has a fixed row before row ``first_fixed``, so
-    the own factors of rows lo..first_fixed-1 are the shared ones, in the same arithmetic: those rows
-    take the shared factors on every lane.  ``accumulate`` as in :func:`_shared_lines`."""
+    stream the slab's rows two or three times.  The fixed rows lie in rows first_fixed..last_fixed.  Before
+    first_fixed the own factors are the shared ones, in the same arithmetic, and after own_end[last_fixed]
+    (:func:`_factor`) they are again: those rows take the shared factors on every lane.  The mask may be cp
+    itself (j = 0), as in :func:`_own_lines`.  ``accumulate`` as in :func:`_shared_lines`."""
     lo, last, _, _, lower, diag, upper = line
-    shared_cp, inv = factors[0], factors[1]
-    all0, all1 = np.uint64(1), np.uint64(lanes + 1)
-    before0, before1 = np.uint64(1), np.uint64(b0)
+    shared_cp, inv, own_end = factors[0], factors[1], factors[4]
+    all0, all1 = np.uint64(l0), np.uint64(l1 + 1)
+    before0, before1 = np.uint64(l0), np.uint64(b0)
     own0, own1 = np.uint64(b0), np.uint64(b1 + 1)
-    after0, after1 = np.uint64(b1 + 1), np.uint64(lanes + 1)
+    after0, after1 = np.uint64(b1 + 1), np.uint64(l1 + 1)
     own_from = max(first_fixed, lo + 1)    # the first row whose own lanes take their own factors
+    own_to = own_end[last_fixed]            # the last one
     if first_fixed > lo:
         s = inv[lo]
         for b in range(all0, all1):
@@ -595,7 +625,7 @@ def _mixed_lines(x, j, mask, cp, b0, b1, lanes, first_fixed, line, factors, t, a
             x[lo, j, b] *= rden
         for b in range(after0, after1):
             x[lo, j, b] *= s
-    for m in range(own_from, last + 1):
+    for m in range(own_from, own_to + 1):
         a, s = lower[m], inv[m]
         for b in range(before0, before1):
             x[m, j, b] = (x[m, j, b] - a * x[m - 1, j, b]) * s
@@ -606,12 +636,16 @@ def _mixed_lines(x, j, mask, cp, b0, b1, lanes, first_fixed, line, factors, t, a
             x[m, j, b] = (x[m, j, b] - a_own * x[m - 1, j, b]) * rden
         for b in range(after0, after1):
             x[m, j, b] = (x[m, j, b] - a * x[m - 1, j, b]) * s
+    for m in range(max(own_to + 1, own_from), last + 1):
+        a, s = lower[m], inv[m]
+        for b in range(all0, all1):
+            x[m, j, b] = (x[m, j, b] - a * x[m - 1, j, b]) * s
     if accumulate:
         for b in range(all0, all1):
             t[last, j, b] += x[last, j, b]
     for m in range(last - 1, lo - 1, -1):
         c = shared_cp[m]
-        if m < own_from - 1:
+        if m < own_from - 1 or m > own_to:
             for b in range(all0, all1):
                 x[m, j, b] -= c * x[m + 1, j, b]
         else:
@@ -680,7 +714,7 @@ def _slab_lines(x, j, mask, has_mask, words, rows_set, byte0, row_bytes, line, f
     lo, hi = line[0], line[2]
     rows, lanes = x.shape[0], x.shape[2] - 2
     kmin, kmax = lanes + 1, 0
-    first_fixed = hi + 1
+    first_fixed, last_fixed = hi + 1, lo
     if has_mask:
         flagged = rows_set.shape[0] > 0
         for m in range(lo, hi + 1):
@@ -688,14 +722,14 @@ def _slab_lines(x, j, mask, has_mask, words, rows_set, byte0, row_bytes, line, f
                 continue
             k0, k1 = _set_lanes(mask, m, j, words, byte0 + m * row_bytes, lanes, lanes + 1, 0)
             if k0 <= k1:
-                first_fixed = min(first_fixed, m)
+                first_fixed, last_fixed = min(first_fixed, m), max(last_fixed, m)
                 kmin, kmax = min(kmin, k0), max(kmax, k1)
     n = rows * (lanes + 2)
     if kmin > kmax:
         _shared_lines(x, j, 1, lanes, line, factors, t, accumulate)
     elif not line[3]:
         cp = work[region:region + n].reshape((rows, 1, lanes + 2))
-        _mixed_lines(x, j, mask, cp, kmin, kmax, lanes, first_fixed, line, factors, t, accumulate)
+        _mixed_lines(x, j, mask, cp, 1, lanes, kmin, kmax, first_fixed, last_fixed, line, factors, t, accumulate)
     else:
         if kmin > 1:
             _shared_lines(x, j, 1, kmin - 1, line, factors, t, accumulate)
@@ -718,6 +752,22 @@ def _gather(src, line0, count, lo, hi, tile):
 
 
 @nb.njit(inline="always", **_JIT)
+def _gather_mask(mask, line0, count, lo, hi, tile):
+    """:func:`_gather` of the 0/1 mask rows as float64; returns (first, last), the first and the last row
+    holding a set value (first > last where none does)."""
+    z = np.uint64(0)
+    first, last = hi + 1, lo - 1
+    for b in range(count):
+        line, lane = np.uint64(line0 + b), np.uint64(b)
+        for m in range(lo, hi + 1):
+            f = mask[line, z, np.uint64(m)]
+            tile[np.uint64(m), z, lane] = f
+            if f:
+                first, last = min(first, m), max(last, m)
+    return first, last
+
+
+@nb.njit(inline="always", **_JIT)
 def _scatter(tile, count, lo, hi, dst, line0, accumulate):
     """The inverse of :func:`_gather`, or ``dst +=`` the tile (``accumulate``)."""
     z = np.uint64(0)
@@ -737,7 +787,8 @@ def _slab_tiles(y, i, s1, mask, has_mask, words, line, factors, work, region, ti
     :func:`_lines_view`), ``tile`` lines at a time, transposed into work[region ..): values, then
     with fixed rows the mask / factors and the correction tiles (``s2 tile`` elements each).  The
     result is written back to y, or added to target (``accumulate``).  A tile without fixed rows
-    takes the shared factors."""
+    takes the shared factors; one with fixed rows its own factors between its first fixed row and where
+    they become the shared ones again (:func:`_mixed_lines`; periodic lines: :func:`_own_lines`)."""
     lo, hi = line[0], line[2]
     s2 = y.shape[2]
     span = s2 * tile
@@ -751,10 +802,15 @@ def _slab_tiles(y, i, s1, mask, has_mask, words, line, factors, work, region, ti
         line0 = i * s1 + j0
         _gather(y, line0, count, lo, hi, values)
         fixed_rows = has_mask and _bytes_set(words, line0 * s2 + lo, (line0 + count - 1) * s2 + hi)
+        first, last = hi + 1, lo - 1
         if fixed_rows:
-            _gather(mask, line0, count, lo, hi, factors_tile)   # the 0/1 mask as float64 rows
+            first, last = _gather_mask(mask, line0, count, lo, hi, factors_tile)
+        if first <= last and line[3]:
             _own_lines(values, 0, False, factors_tile, factors_tile, correction, 0, count - 1, line, values,
                        False)
+        elif first <= last:
+            _mixed_lines(values, 0, factors_tile, factors_tile, 0, count - 1, 0, count - 1, first, last, line,
+                         factors, values, False)
         else:
             _shared_lines(values, 0, 0, count - 1, line, factors, values, False)
         _scatter(values, count, lo, hi, target if accumulate else y, line0, accumulate)
