@@ -32,10 +32,11 @@ run-time value LLVM cannot drop that select from the loop.
   (:func:`shifted_pivots`, :func:`shifted_pivots_axis0`: the Poisson solver's non-periodic lines, whose
   shifted rows do not change between solves), the digits of :func:`_own_lines`.
 
-The fixed rows are found by reading the mask eight bytes at a time (:func:`_bytes_set`): a slab, tile or
-row without a set word takes the shared factors, and only inside set words are single bytes read.  For the
-lines along axis 0, whose rows lie a whole x-slab apart, the rows of the mask holding a set word are first
-marked in one pass in memory order (:func:`_mark_rows`).
+The fixed rows are found by reading the mask eight bytes at a time (:func:`_bytes_set`, :func:`_fixed_span`):
+a slab, tile or row without a set word takes the shared factors, and only inside set words are single bytes
+read.  A slab of lines along axis 1 and a tile, whose mask rows lie next to each other in memory, are scanned
+as one range of words; for the lines along axis 0, whose rows lie a whole x-slab apart, the rows of the mask
+holding a set word are first marked in one pass in memory order (:func:`_mark_rows`).
 
 Two layouts map the lines of the halo-layout array onto lanes:
 
@@ -57,6 +58,8 @@ import numpy as np
 
 _TILE = 16          # lines per tile along the contiguous axis (no fixed rows)
 _TILE_FIXED = 16    # lines per tile along the contiguous axis (with fixed rows: three tiles)
+
+_SPAN_WORDS = 16    # mask words ORed per block where a range of rows is scanned (:func:`_fixed_span`)
 
 _JIT = dict(cache=True, error_model="numpy")
 
@@ -674,12 +677,68 @@ def _bytes_set(words, b0, b1):
     return acc != 0
 
 
+@nb.njit(inline="always", **_JIT)
+def _next_set_block(words, w0, w1, block):
+    """The first block b >= ``block`` of ``_SPAN_WORDS`` words from w0 (the last one ending at w1) holding a
+    nonzero word, or the number of blocks where none does."""
+    blocks = (w1 - w0 + _SPAN_WORDS) // _SPAN_WORDS
+    while block < blocks:
+        start = w0 + _SPAN_WORDS * block
+        acc = np.uint64(0)
+        if start + _SPAN_WORDS <= w1 + 1:    # a loop of constant length: vectorized, no remainder loop
+            for w in range(_SPAN_WORDS):
+                acc |= words[start + w]
+        else:
+            for w in range(start, w1 + 1):
+                acc |= words[w]
+        if acc != 0:
+            return block
+        block += 1
+    return blocks
+
+
+@nb.njit(inline="always", **_JIT)
+def _fixed_span(words, mask, roff, byte0, row_bytes, r0, r1, c0, c1):
+    """(rmin, rmax, cmin, cmax): the rows and columns spanned by the set values mask[roff + r, 0, c], r = r0..r1,
+    c = c0..c1, whose flat byte is byte0 + r row_bytes + c (``words``: :func:`_checked_mask`); rmin > rmax and
+    cmin > cmax where there is none.  The words over the range are ORed in blocks (:func:`_next_set_block`),
+    and only in the nonzero words of a nonzero block are single bytes looked at."""
+    rmin, rmax, cmin, cmax = r1 + 1, r0 - 1, c1 + 1, c0 - 1
+    w0 = (byte0 + r0 * row_bytes + c0) >> 3
+    w1 = min((byte0 + r1 * row_bytes + c1) >> 3, words.size - 1)
+    blocks = (w1 - w0 + _SPAN_WORDS) // _SPAN_WORDS
+    block = _next_set_block(words, w0, w1, 0)
+    while block < blocks:
+        start = w0 + _SPAN_WORDS * block
+        for w in range(start, min(start + _SPAN_WORDS, w1 + 1)):
+            if words[w] == 0:
+                continue
+            r = (8 * w - byte0) // row_bytes
+            c = 8 * w - byte0 - r * row_bytes
+            for _ in range(8):
+                if r0 <= r <= r1 and c0 <= c <= c1 and mask[roff + r, 0, c]:
+                    rmin, rmax = min(rmin, r), max(rmax, r)
+                    cmin, cmax = min(cmin, c), max(cmax, c)
+                c += 1
+                if c == row_bytes:
+                    c = 0
+                    r += 1
+        block = _next_set_block(words, w0, w1, block + 1)
+    return rmin, rmax, cmin, cmax
+
+
 @nb.njit(parallel=True, **_JIT)
 def _mark_rows(words, s1, s2, rows_set):
     """rows_set[i, j] = whether the mask row (i, j, 1..s2-2) may hold a set value (:func:`_bytes_set` over
     its bytes), for i = 1..s0-2, j = 1..s1-2: one pass in memory order, so that the lines along axis 0, whose
-    rows lie a whole x-slab apart, read the mask only in the rows it marks."""
+    rows lie a whole x-slab apart, read the mask only in the rows it marks.  An x-slab whose words are all
+    zero (one OR over them) marks none of its rows."""
     for i in nb.prange(1, rows_set.shape[0] - 1):
+        slab = i * s1 * s2
+        if not _bytes_set(words, slab + s2 + 1, slab + (s1 - 1) * s2 - 2):
+            for j in range(1, s1 - 1):
+                rows_set[i, j] = False
+            continue
         for j in range(1, s1 - 1):
             b0 = (i * s1 + j) * s2
             rows_set[i, j] = _bytes_set(words, b0 + 1, b0 + s2 - 2)
@@ -707,15 +766,20 @@ def _slab_lines(x, j, mask, has_mask, words, rows_set, byte0, row_bytes, line, f
                 accumulate):
     """The lines of one slab: row m, lane k at x[m, j, k], lanes k = 1..x.shape[2] - 2.  The lanes
     kmin..kmax spanning the slab's fixed rows (mask in x's layout; its row m lies at the flat bytes
-    byte0 + m row_bytes + k of ``words``; with a non-empty ``rows_set`` (:func:`_mark_rows`) only the rows m
-    with rows_set[m, j] set are read) take per-lane factors in
+    byte0 + m row_bytes + k of ``words``; rows next to each other in memory (row_bytes = x.shape[2], j = 0) are
+    scanned as one range (:func:`_fixed_span`), others row by row, where with a non-empty ``rows_set``
+    (:func:`_mark_rows`) only the rows m with rows_set[m, j] set are read) take per-lane factors in
     work[region .. region + 2 x.shape[0] x.shape[2]) (cp, then q); the other lanes the shared
     factors.  ``accumulate``: the solution is added to t (x's layout)."""
     lo, hi = line[0], line[2]
     rows, lanes = x.shape[0], x.shape[2] - 2
     kmin, kmax = lanes + 1, 0
     first_fixed, last_fixed = hi + 1, lo
-    if has_mask:
+    if has_mask and row_bytes == x.shape[2] and j == 0:
+        m0, m1, k0, k1 = _fixed_span(words, mask, 0, byte0, row_bytes, lo, hi, 1, lanes)
+        if m0 <= m1:
+            first_fixed, last_fixed, kmin, kmax = m0, m1, k0, k1
+    elif has_mask:
         flagged = rows_set.shape[0] > 0
         for m in range(lo, hi + 1):
             if flagged and not rows_set[m, j]:
@@ -752,22 +816,6 @@ def _gather(src, line0, count, lo, hi, tile):
 
 
 @nb.njit(inline="always", **_JIT)
-def _gather_mask(mask, line0, count, lo, hi, tile):
-    """:func:`_gather` of the 0/1 mask rows as float64; returns (first, last), the first and the last row
-    holding a set value (first > last where none does)."""
-    z = np.uint64(0)
-    first, last = hi + 1, lo - 1
-    for b in range(count):
-        line, lane = np.uint64(line0 + b), np.uint64(b)
-        for m in range(lo, hi + 1):
-            f = mask[line, z, np.uint64(m)]
-            tile[np.uint64(m), z, lane] = f
-            if f:
-                first, last = min(first, m), max(last, m)
-    return first, last
-
-
-@nb.njit(inline="always", **_JIT)
 def _scatter(tile, count, lo, hi, dst, line0, accumulate):
     """The inverse of :func:`_gather`, or ``dst +=`` the tile (``accumulate``)."""
     z = np.uint64(0)
@@ -801,14 +849,15 @@ def _slab_tiles(y, i, s1, mask, has_mask, words, line, factors, work, region, ti
         count = min(tile, s1 - 1 - j0)
         line0 = i * s1 + j0
         _gather(y, line0, count, lo, hi, values)
-        fixed_rows = has_mask and _bytes_set(words, line0 * s2 + lo, (line0 + count - 1) * s2 + hi)
         first, last = hi + 1, lo - 1
-        if fixed_rows:
-            first, last = _gather_mask(mask, line0, count, lo, hi, factors_tile)
+        if has_mask:
+            _, _, first, last = _fixed_span(words, mask, line0, line0 * s2, s2, 0, count - 1, lo, hi)
         if first <= last and line[3]:
+            _gather(mask, line0, count, lo, hi, factors_tile)   # the 0/1 mask as float64 rows
             _own_lines(values, 0, False, factors_tile, factors_tile, correction, 0, count - 1, line, values,
                        False)
         elif first <= last:
+            _gather(mask, line0, count, first, factors[4][last], factors_tile)   # the rows the own factors read
             _mixed_lines(values, 0, factors_tile, factors_tile, 0, count - 1, 0, count - 1, first, last, line,
                          factors, values, False)
         else:
