@@ -280,6 +280,7 @@ def _check_scratch(scratch, columns, name):
 _NO_MASK = np.zeros((1, 1, 1), dtype=np.uint8)
 _NO_WORDS = np.zeros(1, dtype=np.uint64)
 _NO_ROWS = np.zeros((0, 0), dtype=np.uint8)
+_NO_SPAN = (1, 0, 1, 0)     # (first, last, kmin, kmax) of a slab without fixed rows
 
 
 def _row_flags(work, shape: tuple[int, int, int]) -> np.ndarray:
@@ -492,14 +493,21 @@ def _shared_lines(x, j, b0, b1, line, factors, t, accumulate):
 
 
 @nb.njit(inline="always", **_JIT)
-def _row(lower, diag, upper, m, shifted, mods, row, j, b):
-    """(lower, diag, upper) of row m of lane b: the diagonal plus mods[0, 0, b] (``shifted``), or
-    an identity row where the mask value mods[row, j, b] is 1."""
-    if shifted:
-        return lower[m], diag[m] + mods[0, 0, b], upper[m]
-    f = np.float64(mods[row, j, b])
+def _masked_row(lower, diag, upper, m, mask, row, j, b):
+    """(lower, diag, upper) of row m of lane b: an identity row where the mask value mask[row, j, b] is 1, the
+    shared row where it is 0."""
+    f = np.float64(mask[row, j, b])
     g = 1.0 - f
     return lower[m] * g, diag[m] * g + f, upper[m] * g
+
+
+@nb.njit(inline="always", **_JIT)
+def _row(lower, diag, upper, m, shifted, mods, row, j, b):
+    """(lower, diag, upper) of row m of lane b: the diagonal plus mods[0, 0, b] (``shifted``), or
+    :func:`_masked_row` with the mask mods."""
+    if shifted:
+        return lower[m], diag[m] + mods[0, 0, b], upper[m]
+    return _masked_row(lower, diag, upper, m, mods, row, j, b)
 
 
 @nb.njit(inline="always", **_JIT)
@@ -622,7 +630,7 @@ def _mixed_lines(x, j, mask, cp, l0, l1, b0, b1, first_fixed, last_fixed, line, 
         for b in range(before0, before1):
             x[lo, j, b] *= s
         for b in range(own0, own1):
-            _, d, u = _row(lower, diag, upper, lo, False, mask, lo, j, b)
+            _, d, u = _masked_row(lower, diag, upper, lo, mask, lo, j, b)
             rden = 1.0 / d
             cp[lo, 0, b] = u * rden
             x[lo, j, b] *= rden
@@ -633,7 +641,7 @@ def _mixed_lines(x, j, mask, cp, l0, l1, b0, b1, first_fixed, last_fixed, line, 
         for b in range(before0, before1):
             x[m, j, b] = (x[m, j, b] - a * x[m - 1, j, b]) * s
         for b in range(own0, own1):
-            a_own, d, u = _row(lower, diag, upper, m, False, mask, m, j, b)
+            a_own, d, u = _masked_row(lower, diag, upper, m, mask, m, j, b)
             rden = 1.0 / (d - a_own * cp[m - 1, 0, b])
             cp[m, 0, b] = u * rden
             x[m, j, b] = (x[m, j, b] - a_own * x[m - 1, j, b]) * rden
@@ -678,53 +686,59 @@ def _bytes_set(words, b0, b1):
 
 
 @nb.njit(inline="always", **_JIT)
-def _next_set_block(words, w0, w1, block):
-    """The first block b >= ``block`` of ``_SPAN_WORDS`` words from w0 (the last one ending at w1) holding a
-    nonzero word, or the number of blocks where none does."""
-    blocks = (w1 - w0 + _SPAN_WORDS) // _SPAN_WORDS
-    while block < blocks:
+def _set_blocks(words, w0, w1):
+    """(first, last): the first and the last block of ``_SPAN_WORDS`` words from w0 (the last one, shorter,
+    ending at w1) holding a nonzero word; first > last where none does.  The blocks' ORs have no branch between
+    them, so the pass runs at the speed of its loads."""
+    full = (w1 + 1 - w0) // _SPAN_WORDS
+    first, last = full + 1, -1
+    for block in range(full):
         start = w0 + _SPAN_WORDS * block
         acc = np.uint64(0)
-        if start + _SPAN_WORDS <= w1 + 1:    # a loop of constant length: vectorized, no remainder loop
-            for w in range(_SPAN_WORDS):
-                acc |= words[start + w]
-        else:
-            for w in range(start, w1 + 1):
-                acc |= words[w]
-        if acc != 0:
-            return block
-        block += 1
-    return blocks
+        for w in range(_SPAN_WORDS):
+            acc |= words[start + w]
+        nonzero = acc != 0
+        first = min(first, block) if nonzero else first
+        last = block if nonzero else last
+    acc = np.uint64(0)
+    for w in range(w0 + _SPAN_WORDS * full, w1 + 1):
+        acc |= words[w]
+    if acc != 0:
+        first, last = min(first, full), full
+    return first, last
 
 
 @nb.njit(inline="always", **_JIT)
 def _fixed_span(words, mask, roff, byte0, row_bytes, r0, r1, c0, c1):
     """(rmin, rmax, cmin, cmax): the rows and columns spanned by the set values mask[roff + r, 0, c], r = r0..r1,
     c = c0..c1, whose flat byte is byte0 + r row_bytes + c (``words``: :func:`_checked_mask`); rmin > rmax and
-    cmin > cmax where there is none.  The words over the range are ORed in blocks (:func:`_next_set_block`),
-    and only in the nonzero words of a nonzero block are single bytes looked at."""
+    cmin > cmax where there is none.  The words over the range are ORed in blocks (:func:`_set_blocks`), and
+    only in the nonzero words between the first and the last nonzero block are single bytes looked at."""
     rmin, rmax, cmin, cmax = r1 + 1, r0 - 1, c1 + 1, c0 - 1
     w0 = (byte0 + r0 * row_bytes + c0) >> 3
     w1 = min((byte0 + r1 * row_bytes + c1) >> 3, words.size - 1)
-    blocks = (w1 - w0 + _SPAN_WORDS) // _SPAN_WORDS
-    block = _next_set_block(words, w0, w1, 0)
-    while block < blocks:
-        start = w0 + _SPAN_WORDS * block
-        for w in range(start, min(start + _SPAN_WORDS, w1 + 1)):
-            if words[w] == 0:
-                continue
-            r = (8 * w - byte0) // row_bytes
-            c = 8 * w - byte0 - r * row_bytes
-            for _ in range(8):
-                if r0 <= r <= r1 and c0 <= c <= c1 and mask[roff + r, 0, c]:
-                    rmin, rmax = min(rmin, r), max(rmax, r)
-                    cmin, cmax = min(cmin, c), max(cmax, c)
-                c += 1
-                if c == row_bytes:
-                    c = 0
-                    r += 1
-        block = _next_set_block(words, w0, w1, block + 1)
+    first, last = _set_blocks(words, w0, w1)
+    for w in range(w0 + _SPAN_WORDS * first, min(w0 + _SPAN_WORDS * (last + 1), w1 + 1)):
+        if words[w] == 0:
+            continue
+        r = (8 * w - byte0) // row_bytes
+        c = 8 * w - byte0 - r * row_bytes
+        for _ in range(8):
+            if r0 <= r <= r1 and c0 <= c <= c1 and mask[roff + r, 0, c]:
+                rmin, rmax = min(rmin, r), max(rmax, r)
+                cmin, cmax = min(cmin, c), max(cmax, c)
+            c += 1
+            if c == row_bytes:
+                c = 0
+                r += 1
     return rmin, rmax, cmin, cmax
+
+
+@nb.njit(inline="always", **_JIT)
+def _x_slab_span(words, mask, i, s1, s2):
+    """:func:`_fixed_span` of x-slab i of the mask (its lines view, :func:`_lines_view` 1): (jmin, jmax, kmin,
+    kmax) of its set values at j = 1..s1-2, k = 1..s2-2."""
+    return _fixed_span(words, mask, i * s1, i * s1 * s2, s2, 1, s1 - 2, 1, s2 - 2)
 
 
 @nb.njit(parallel=True, **_JIT)
@@ -762,23 +776,16 @@ def _set_lanes(mask, m, j, words, first, lanes, kmin, kmax):
 
 
 @nb.njit(inline="always", **_JIT)
-def _slab_lines(x, j, mask, has_mask, words, rows_set, byte0, row_bytes, line, factors, work, region, t,
-                accumulate):
-    """The lines of one slab: row m, lane k at x[m, j, k], lanes k = 1..x.shape[2] - 2.  The lanes
-    kmin..kmax spanning the slab's fixed rows (mask in x's layout; its row m lies at the flat bytes
-    byte0 + m row_bytes + k of ``words``; rows next to each other in memory (row_bytes = x.shape[2], j = 0) are
-    scanned as one range (:func:`_fixed_span`), others row by row, where with a non-empty ``rows_set``
-    (:func:`_mark_rows`) only the rows m with rows_set[m, j] set are read) take per-lane factors in
-    work[region .. region + 2 x.shape[0] x.shape[2]) (cp, then q); the other lanes the shared
-    factors.  ``accumulate``: the solution is added to t (x's layout)."""
-    lo, hi = line[0], line[2]
-    rows, lanes = x.shape[0], x.shape[2] - 2
-    kmin, kmax = lanes + 1, 0
-    first_fixed, last_fixed = hi + 1, lo
+def _slab_fixed(x, j, mask, has_mask, words, rows_set, byte0, row_bytes, lo, hi):
+    """(first, last, kmin, kmax): the rows and lanes spanned by the fixed rows of the slab's lines (row m, lane k
+    at x[m, j, k], rows lo..hi, lanes 1..x.shape[2] - 2; mask in x's layout, its row m at the flat bytes
+    byte0 + m row_bytes + k of ``words``); first > last where there are none.  Rows next to each other in memory
+    (row_bytes = x.shape[2], j = 0) are scanned as one range (:func:`_fixed_span`), others row by row, where with
+    a non-empty ``rows_set`` (:func:`_mark_rows`) only the rows m with rows_set[m, j] set are read."""
+    lanes = x.shape[2] - 2
+    first, last, kmin, kmax = hi + 1, lo - 1, lanes + 1, 0
     if has_mask and row_bytes == x.shape[2] and j == 0:
-        m0, m1, k0, k1 = _fixed_span(words, mask, 0, byte0, row_bytes, lo, hi, 1, lanes)
-        if m0 <= m1:
-            first_fixed, last_fixed, kmin, kmax = m0, m1, k0, k1
+        first, last, kmin, kmax = _fixed_span(words, mask, 0, byte0, row_bytes, lo, hi, 1, lanes)
     elif has_mask:
         flagged = rows_set.shape[0] > 0
         for m in range(lo, hi + 1):
@@ -786,14 +793,29 @@ def _slab_lines(x, j, mask, has_mask, words, rows_set, byte0, row_bytes, line, f
                 continue
             k0, k1 = _set_lanes(mask, m, j, words, byte0 + m * row_bytes, lanes, lanes + 1, 0)
             if k0 <= k1:
-                first_fixed, last_fixed = min(first_fixed, m), max(last_fixed, m)
+                first, last = min(first, m), max(last, m)
                 kmin, kmax = min(kmin, k0), max(kmax, k1)
+    return first, last, kmin, kmax
+
+
+@nb.njit(inline="always", **_JIT)
+def _slab_lines(x, j, mask, span, line, factors, work, region, t, accumulate):
+    """The lines of one slab: row m, lane k at x[m, j, k], lanes k = 1..x.shape[2] - 2, whose fixed rows
+    (mask in x's layout) lie in the rows and lanes of ``span`` = (first, last, kmin, kmax)
+    (:func:`_slab_fixed`, or wider: the digits are the same).  The lanes kmin..kmax take per-lane factors in
+    work[region .. region + 2 x.shape[0] x.shape[2]) (cp, then q) where they differ from the shared ones
+    (:func:`_mixed_lines`), the other lanes the shared factors.  ``accumulate``: the solution is added to t
+    (x's layout)."""
+    lo, hi = line[0], line[2]
+    rows, lanes = x.shape[0], x.shape[2] - 2
+    first, last = max(span[0], lo), min(span[1], hi)
+    kmin, kmax = max(span[2], 1), min(span[3], lanes)
     n = rows * (lanes + 2)
-    if kmin > kmax:
+    if first > last or kmin > kmax:
         _shared_lines(x, j, 1, lanes, line, factors, t, accumulate)
     elif not line[3]:
         cp = work[region:region + n].reshape((rows, 1, lanes + 2))
-        _mixed_lines(x, j, mask, cp, 1, lanes, kmin, kmax, first_fixed, last_fixed, line, factors, t, accumulate)
+        _mixed_lines(x, j, mask, cp, 1, lanes, kmin, kmax, first, last, line, factors, t, accumulate)
     else:
         if kmin > 1:
             _shared_lines(x, j, 1, kmin - 1, line, factors, t, accumulate)
@@ -830,33 +852,34 @@ def _scatter(tile, count, lo, hi, dst, line0, accumulate):
 
 
 @nb.njit(inline="always", **_JIT)
-def _slab_tiles(y, i, s1, mask, has_mask, words, line, factors, work, region, tile, target, accumulate):
+def _slab_tiles(y, i, s1, mask, span, line, factors, work, region, tile, target, accumulate):
     """The lines (i, j, .) along axis 2, j = 1..s1-2, at the rows i s1 + j of y (view 1 of
     :func:`_lines_view`), ``tile`` lines at a time, transposed into work[region ..): values, then
     with fixed rows the mask / factors and the correction tiles (``s2 tile`` elements each).  The
-    result is written back to y, or added to target (``accumulate``).  A tile without fixed rows
-    takes the shared factors; one with fixed rows its own factors between its first fixed row and where
-    they become the shared ones again (:func:`_mixed_lines`; periodic lines: :func:`_own_lines`)."""
+    result is written back to y, or added to target (``accumulate``).  ``span`` = (jmin, jmax, kmin, kmax)
+    holds the slab's fixed rows (:func:`_x_slab_span`; jmin > jmax: none): a tile of lines outside jmin..jmax
+    takes the shared factors, one inside its own factors from row kmin to where they become the shared ones
+    again (:func:`_mixed_lines`; periodic lines: :func:`_own_lines`)."""
     lo, hi = line[0], line[2]
     s2 = y.shape[2]
-    span = s2 * tile
-    values = work[region:region + span].reshape((s2, 1, tile))
+    jmin, jmax = span[0], span[1]
+    first, last = max(span[2], lo), min(span[3], hi)    # the tiles' rows holding fixed values
+    size = s2 * tile
+    values = work[region:region + size].reshape((s2, 1, tile))
     factors_tile, correction = values, values
-    if has_mask:
-        factors_tile = work[region + span:region + 2 * span].reshape((s2, 1, tile))
-        correction = work[region + 2 * span:region + 3 * span].reshape((s2, 1, tile))
+    if jmin <= jmax:
+        factors_tile = work[region + size:region + 2 * size].reshape((s2, 1, tile))
+        correction = work[region + 2 * size:region + 3 * size].reshape((s2, 1, tile))
     for j0 in range(1, s1 - 1, tile):
         count = min(tile, s1 - 1 - j0)
         line0 = i * s1 + j0
         _gather(y, line0, count, lo, hi, values)
-        first, last = hi + 1, lo - 1
-        if has_mask:
-            _, _, first, last = _fixed_span(words, mask, line0, line0 * s2, s2, 0, count - 1, lo, hi)
-        if first <= last and line[3]:
+        fixed_rows = first <= last and j0 <= jmax and j0 + count - 1 >= jmin
+        if fixed_rows and line[3]:
             _gather(mask, line0, count, lo, hi, factors_tile)   # the 0/1 mask as float64 rows
             _own_lines(values, 0, False, factors_tile, factors_tile, correction, 0, count - 1, line, values,
                        False)
-        elif first <= last:
+        elif fixed_rows:
             _gather(mask, line0, count, first, factors[4][last], factors_tile)   # the rows the own factors read
             _mixed_lines(values, 0, factors_tile, factors_tile, 0, count - 1, 0, count - 1, first, last, line,
                          factors, values, False)
@@ -878,12 +901,15 @@ def _sweep_slabs(y, mask, has_mask, words, rows_set, axis, rows, line, factors, 
     for p in nb.prange(1, slabs + 1):
         region = 2 * p * rows * y.shape[2]
         if axis == 0:
-            _slab_lines(y, p, mask, has_mask, words, rows_set, p * y.shape[2], y.shape[1] * y.shape[2], line,
-                        factors, work, region, target, accumulate)
+            span = _slab_fixed(y, p, mask, has_mask, words, rows_set, p * y.shape[2], y.shape[1] * y.shape[2],
+                               line[0], line[2])
+            _slab_lines(y, p, mask, span, line, factors, work, region, target, accumulate)
         else:
             a, b = p * rows, (p + 1) * rows
-            _slab_lines(y[a:b], 0, mask[a:b] if has_mask else mask, has_mask, words, rows_set, a * y.shape[2],
-                        y.shape[2], line, factors, work, region, target[a:b], accumulate)
+            slab_mask = mask[a:b] if has_mask else mask
+            span = _slab_fixed(y[a:b], 0, slab_mask, has_mask, words, rows_set, a * y.shape[2], y.shape[2], line[0],
+                               line[2])
+            _slab_lines(y[a:b], 0, slab_mask, span, line, factors, work, region, target[a:b], accumulate)
 
 
 
@@ -893,8 +919,8 @@ def z_sweep_slab(i, work, y, s1, mask, has_mask, words, line, factors, tiles, ta
     :func:`z_sweep_plan`), in work[2 i s1 s2 ..); a slab whose mask has no set value takes the shared
     factors throughout."""
     s2 = y.shape[2]
-    fixed = has_mask and _bytes_set(words, (i * s1 + 1) * s2, (i * s1 + s1 - 1) * s2 - 1)
-    _slab_tiles(y, i, s1, mask, fixed, words, line, factors, work, 2 * i * s1 * s2, tiles[0] if fixed else tiles[1],
+    span = _x_slab_span(words, mask, i, s1, s2) if has_mask else _NO_SPAN
+    _slab_tiles(y, i, s1, mask, span, line, factors, work, 2 * i * s1 * s2, tiles[0] if span[0] <= span[1] else tiles[1],
                 target, accumulate)
 
 
@@ -915,10 +941,10 @@ def _sweep_axes12(y, s0, s1, mask, has_mask, words, line1, factors1, line2, fact
     for i in nb.prange(1, s0 - 1):
         region = 2 * i * s1 * s2
         a, b = i * s1, (i + 1) * s1
-        fixed = has_mask and _bytes_set(words, (a + 1) * s2, (b - 1) * s2 - 1)
-        _slab_lines(y[a:b], 0, mask[a:b] if fixed else mask, fixed, words, _NO_ROWS, a * s2, s2, line1, factors1,
-                    work, region, y[a:b], False)
-        _slab_tiles(y, i, s1, mask, fixed, words, line2, factors2, work, region, tiles[0] if fixed else tiles[1],
+        span = _x_slab_span(words, mask, i, s1, s2) if has_mask else _NO_SPAN
+        fixed = span[0] <= span[1]
+        _slab_lines(y[a:b], 0, mask[a:b] if fixed else mask, span, line1, factors1, work, region, y[a:b], False)
+        _slab_tiles(y, i, s1, mask, span, line2, factors2, work, region, tiles[0] if fixed else tiles[1],
                     target, accumulate)
 
 
