@@ -395,3 +395,26 @@ def test_own_factors_meet_the_shared_ones_a_few_rows_after_a_fixed_row():
         assert np.all(own_end >= rows) and np.all(np.diff(own_end) >= 0)
         assert own_end[0] >= 2 and np.max(own_end - rows) <= most
     assert np.max(own_end - rows) > 4   # strong coupling: own factors over more rows
+
+
+def test_fixed_span_finds_the_rows_and_columns_of_every_set_value():
+    """The mask scan (blocks of words ORed, single bytes read only between the first and the last nonzero
+    block) returns the span of the set values of a row and column range, wherever they lie relative to the
+    words and blocks, and an empty span where the range holds none."""
+    from ibm_solver.ns.tridiagonal import _checked_mask, _fixed_span
+
+    rng = np.random.default_rng(11)
+    rows, row_bytes = 37, 29
+    for trial in range(200):
+        mask = np.zeros((rows, 1, row_bytes), dtype=np.uint8)
+        for _ in range(int(rng.integers(0, 4))):
+            mask[rng.integers(0, rows), 0, rng.integers(0, row_bytes)] = 1
+        r0, r1 = sorted(int(v) for v in rng.integers(0, rows - 1, 2))
+        c0, c1 = sorted(int(v) for v in rng.integers(0, row_bytes, 2))
+        _, _, words = _checked_mask(mask, np.zeros(mask.shape))
+        rmin, rmax, cmin, cmax = _fixed_span(words, mask, 0, 0, row_bytes, r0, r1, c0, c1)
+        r, c = np.nonzero(mask[r0:r1 + 1, 0, c0:c1 + 1])
+        if r.size == 0:
+            assert rmin > rmax and cmin > cmax, trial
+        else:
+            assert (rmin, rmax, cmin, cmax) == (r.min() + r0, r.max() + r0, c.min() + c0, c.max() + c0), trial
