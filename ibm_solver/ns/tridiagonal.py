@@ -745,34 +745,11 @@ def _x_slab_span(words, mask, i, s1, s2):
 def _mark_rows(words, s1, s2, rows_set):
     """rows_set[i, j] = whether the mask row (i, j, 1..s2-2) may hold a set value (:func:`_bytes_set` over
     its bytes), for i = 1..s0-2, j = 1..s1-2: one pass in memory order, so that the lines along axis 0, whose
-    rows lie a whole x-slab apart, read the mask only in the rows it marks.  An x-slab whose words are all
-    zero (one OR over them) marks none of its rows."""
+    rows lie a whole x-slab apart, read the mask only in the rows it marks."""
     for i in nb.prange(1, rows_set.shape[0] - 1):
-        slab = i * s1 * s2
-        if not _bytes_set(words, slab + s2 + 1, slab + (s1 - 1) * s2 - 2):
-            for j in range(1, s1 - 1):
-                rows_set[i, j] = False
-            continue
         for j in range(1, s1 - 1):
             b0 = (i * s1 + j) * s2
             rows_set[i, j] = _bytes_set(words, b0 + 1, b0 + s2 - 2)
-
-
-@nb.njit(inline="always", **_JIT)
-def _set_lanes(mask, m, j, words, first, lanes, kmin, kmax):
-    """(kmin, kmax) widened to the set lanes k = 1..lanes of mask[m, j, .], whose lane k is the flat byte
-    first + k of ``words``: a row with no set word is passed over at once, and in the others only the
-    bytes of the nonzero words are looked at."""
-    if not _bytes_set(words, first + 1, first + lanes):
-        return kmin, kmax
-    for w in range((first + 1) >> 3, ((first + lanes) >> 3) + 1):
-        if words[w] == 0:
-            continue
-        for k in range(max(8 * w - first, 1), min(8 * w + 8 - first, lanes + 1)):
-            if mask[m, j, k]:
-                kmin = min(kmin, k)
-                kmax = max(kmax, k)
-    return kmin, kmax
 
 
 @nb.njit(inline="always", **_JIT)
@@ -780,18 +757,19 @@ def _slab_fixed(x, j, mask, has_mask, words, rows_set, byte0, row_bytes, lo, hi)
     """(first, last, kmin, kmax): the rows and lanes spanned by the fixed rows of the slab's lines (row m, lane k
     at x[m, j, k], rows lo..hi, lanes 1..x.shape[2] - 2; mask in x's layout, its row m at the flat bytes
     byte0 + m row_bytes + k of ``words``); first > last where there are none.  Rows next to each other in memory
-    (row_bytes = x.shape[2], j = 0) are scanned as one range (:func:`_fixed_span`), others row by row, where with
-    a non-empty ``rows_set`` (:func:`_mark_rows`) only the rows m with rows_set[m, j] set are read."""
+    (row_bytes = x.shape[2], j = 0) are scanned as one range (:func:`_fixed_span`); rows a whole x-slab apart
+    (the lines along axis 0) one by one, only those with rows_set[m, j] set (:func:`_mark_rows`)."""
     lanes = x.shape[2] - 2
     first, last, kmin, kmax = hi + 1, lo - 1, lanes + 1, 0
     if has_mask and row_bytes == x.shape[2] and j == 0:
         first, last, kmin, kmax = _fixed_span(words, mask, 0, byte0, row_bytes, lo, hi, 1, lanes)
     elif has_mask:
-        flagged = rows_set.shape[0] > 0
+        s1 = x.shape[1]
+        rows = mask.reshape((mask.shape[0] * s1, 1, x.shape[2]))    # row m of slab j is rows[m s1 + j]
         for m in range(lo, hi + 1):
-            if flagged and not rows_set[m, j]:
+            if not rows_set[m, j]:
                 continue
-            k0, k1 = _set_lanes(mask, m, j, words, byte0 + m * row_bytes, lanes, lanes + 1, 0)
+            _, _, k0, k1 = _fixed_span(words, rows, m * s1 + j, byte0 + m * row_bytes, x.shape[2], 0, 0, 1, lanes)
             if k0 <= k1:
                 first, last = min(first, m), max(last, m)
                 kmin, kmax = min(kmin, k0), max(kmax, k1)
