@@ -10,10 +10,18 @@ import math
 import sys
 import time
 
+import numpy as np
+
 logger = logging.getLogger(__name__)
 
-#: the ETA's pace is the progress over this much recent wall time [s] (the whole segment while shorter)
+#: the wall time per step is measured over this much recent wall time [s] (the whole segment while shorter)
 ETA_WINDOW_S = 600.0
+#: history samples of (wall, step, t) are kept at least this far apart in t, as a fraction of the period (or, without
+#: one, of the segment's simulated time), and in wall time [s]
+SAMPLE_FRACTION = 1.0 / 500.0
+SAMPLE_WALL_S = 1.0
+#: the bar and its line are redrawn at most this often [s]
+BAR_REFRESH_S = 0.2
 
 
 def _format_eta(seconds: float) -> str:
@@ -49,8 +57,10 @@ class Progress:
         self._bar = None
         self._wall0 = time.perf_counter()
         self.excluded_seconds = 0.0    # wall time the ETA leaves out (numba compilation)
-        self._samples = deque()        # (work wall time [s], fraction done) at each ETA estimate
-        self._last_fraction = 0.0
+        self._history = deque([(0.0, start_step, start_t)])   # (work wall time [s], step, t), thinned
+        span = period if period else (end_time - start_t if end_time is not None else 0.0)
+        self._sample_dt = SAMPLE_FRACTION * max(span, 0.0)
+        self._bar_refreshed = -math.inf
         if mode == "bar":
             from tqdm import tqdm
             self._bar = tqdm(total=1000, file=self.stream, unit="‰", bar_format="{l_bar}{bar}| {postfix}",
@@ -66,22 +76,66 @@ class Progress:
         return min(1.0, max(parts)) if parts else 0.0
 
     def eta_seconds(self, step: int, t: float, now: float | None = None) -> float:
-        """The remaining wall time at the recent pace: the progress made over the last ``ETA_WINDOW_S`` of
-        wall time (the whole segment while it is shorter), so that the estimate follows a machine whose
-        load changes; the excluded seconds (numba compilation) are left out."""
-        f = self.fraction(step, t)
+        """The remaining wall time: the steps still to go times the recent wall time per step.
+
+        The wall time per step is that of the last ``ETA_WINDOW_S`` of wall time (the whole segment while it is
+        shorter), so that the estimate follows a machine whose load changes; the excluded seconds (numba
+        compilation) are left out.  The steps to ``end_time`` follow the time step's recent history: with a
+        period and a whole period run in this segment, the last period's steps repeat (phase by phase, so that the
+        remaining part of a period counts the steps its phases took a period earlier); otherwise at the step
+        rate of the more recent of the last ``ETA_WINDOW_S`` and the second half of the segment's simulated time
+        (which leaves out a start from rest, where the time step is large until the flow moves)."""
+        work = self._work(now)
+        self._record(work, step, t)
+        history = self._history
+        w0, s0, t_window = next(((w, k, tk) for w, k, tk in history if w >= work - ETA_WINDOW_S), history[-1])
+        if step <= s0 and len(history) > 1:
+            w0, s0, t_window = history[0]
+        if step <= s0:
+            return math.inf
+        per_step = (work - w0) / (step - s0)
+        remaining = []
+        if self.max_steps is not None:
+            remaining.append(max(self.max_steps - step, 0))
+        if self.end_time is not None:
+            remaining.append(self._steps_to_end(step, t, t_window))
+        return per_step * min(remaining) if remaining else math.inf
+
+    def _work(self, now=None):
+        """The wall time of the run loop's work so far [s]: since construction, the excluded seconds left out."""
         now = time.perf_counter() if now is None else now
-        work = max(now - self._wall0 - self.excluded_seconds, 0.0)   # wall time of the run loop's work
-        samples = self._samples
-        samples.append((work, f))
-        while len(samples) > 2 and samples[1][0] <= work - ETA_WINDOW_S:
-            samples.popleft()
-        w0, f0 = samples[0]
-        if len(samples) < 2 or work - w0 < ETA_WINDOW_S:
-            w0, f0 = 0.0, 0.0          # a short history: the pace over the whole segment
-        if f <= f0:
-            return math.inf if f <= 0.0 else work * (1.0 - f) / f
-        return (work - w0) * (1.0 - f) / (f - f0)
+        return max(now - self._wall0 - self.excluded_seconds, 0.0)
+
+    def _record(self, work, step, t):
+        history = self._history
+        w_last, s_last, t_last = history[-1]
+        if step > s_last and (t - t_last >= self._sample_dt or work - w_last >= SAMPLE_WALL_S):
+            history.append((work, step, t))
+        t_keep = t - self.period if self.period else 0.5 * (self.start_t + t)
+        while len(history) > 2 and history[1][0] <= work - ETA_WINDOW_S and history[1][2] <= t_keep:
+            history.popleft()
+
+    def _steps_at(self, t_query, step, t):
+        """The step count at simulated time t_query, interpolated in the history (t = now's time, at ``step``)."""
+        ts = [tk for _, _, tk in self._history] + [t]
+        ks = [k for _, k, _ in self._history] + [step]
+        return float(np.interp(t_query, ts, ks))
+
+    def _steps_to_end(self, step, t, t_window):
+        left = self.end_time - t
+        if left <= 0.0:
+            return 0.0
+        period = self.period
+        if period and self._history[0][2] <= t - period:
+            whole, part = divmod(left, period)
+            back = self._steps_at(t - period, step, t)
+            return whole * (step - back) + self._steps_at(t - period + part, step, t) - back
+        t_from = max(0.5 * (self.start_t + t), t_window)
+        if t <= t_from:
+            t_from = self._history[0][2]
+        if t <= t_from:
+            return math.inf
+        return left * (step - self._steps_at(t_from, step, t)) / (t - t_from)
 
     def describe(self, step, t, dt, cfl, max_div, wall_per_step) -> str:
         tt = f" t/T={t / self.period:.3f}" if self.period else ""
@@ -94,7 +148,12 @@ class Progress:
         self.excluded_seconds = excluded_seconds
         if self.mode == "none":
             return
+        now = time.perf_counter()
+        self._record(self._work(now), step, t)
         if self.mode == "bar":
+            if now - self._bar_refreshed < BAR_REFRESH_S and self.fraction(step, t) < 1.0:
+                return
+            self._bar_refreshed = now
             f = self.fraction(step, t)
             self._bar.update(int(1000 * f) - self._bar.n)
             self._bar.set_postfix_str(self.describe(step, t, dt, cfl, max_div, wall_per_step), refresh=True)
