@@ -155,3 +155,32 @@ def test_split_lines_block_solve_with_precomputed_pivots():
             assert pivots[i, 0, k] == 1.0 / (diag[0] + lam_a[i] + lam_b[k])
     assert np.array_equal(ends[0], c[:, 0]) and np.array_equal(ends[1], c[:, -1])
     assert np.all(ends[2:] == 0.0)
+
+
+@pytest.mark.parametrize("axis", (1, 2))
+def test_split_lines_flag_the_lanes_with_fixed_rows(axis):
+    """The split sweeps' lane flags (read eight mask bytes at a time, x-slabs without a set byte skipped) mark
+    exactly the interior lines with a fixed row in the block's rows first..last, against numpy's any, for small
+    bodies (most x-slabs empty), points next to the rows' ends and an empty mask."""
+    from ibm_solver.ns.partitioned import _flagged_lanes
+
+    rng = np.random.default_rng(11 + axis)
+    shape = (13, 11, 17)
+    lanes = tuple(n - 2 for a, n in enumerate(shape) if a != axis)
+    rhs = np.zeros(shape)
+    for trial in range(60):
+        fixed = np.zeros(shape, dtype=bool)
+        for _ in range(trial % 4):
+            corner = [rng.integers(0, n) for n in shape]
+            extent = [rng.integers(1, 4) for _ in shape]
+            fixed[tuple(slice(c, c + e) for c, e in zip(corner, extent))] = True
+        first = int(rng.integers(1, shape[axis] - 2))
+        last = int(rng.integers(first, shape[axis] - 1))
+        rows = [slice(1, -1)] * 3
+        rows[axis] = slice(first, last + 1)
+        expect = np.any(fixed[tuple(rows)], axis=axis)
+        mask, flagged, count = _flagged_lanes(fixed, rhs, axis, first, last, lanes)
+        assert np.array_equal(flagged.view(bool), expect), (trial, first, last)
+        assert count == int(np.count_nonzero(expect))
+        assert (mask is None) == (count == 0)
+    assert _flagged_lanes(None, rhs, axis, 1, 5, lanes) == (None, None, 0)

@@ -73,21 +73,19 @@ def solve_split_lines(comm, axis: int, lower: np.ndarray, diag: np.ndarray, uppe
     if then_z is not None and (axis != 1 or add_to is not None or work is None):
         raise ValueError("then_z needs lines along axis 1, a work array and no add_to")
     active = first <= last
-    if fixed is not None:
-        fixed = fixed.view(np.uint8) if fixed.dtype == np.bool_ else fixed
-        if not np.any(fixed[1:-1, 1:-1, 1:-1]):
-            fixed = None
     lanes = _lane_shape(rhs.shape, axis)
     ends = _buffer(scratch, ("ends", axis), (6,) + lanes)
     if active:
+        fixed, flagged, count = _flagged_lanes(fixed, rhs, axis, first, last, lanes)
         tridiagonal.solve_along_axis(axis, lower, diag, upper, rhs, first, last, False, fixed=fixed, work=work)
         g, h = _shared_couplings(axis, lower, diag, upper, rhs.shape[axis], first, last, couple_low, couple_high)
         for n, (field, row) in enumerate(((rhs, first), (rhs, last), (g, first), (g, last), (h, first),
                                           (h, last))):
             ends[n] = _row_plane(field, axis, row)
         own = _NO_OWN_LINES
-        if fixed is not None:
-            own = _masked_couplings(axis, lower, diag, upper, fixed, first, last, couple_low, couple_high, lanes)
+        if count:
+            own = _masked_couplings(axis, lower, diag, upper, fixed, first, last, couple_low, couple_high, flagged,
+                                    count)
             lane, g_own, h_own = own
             flagged = lane >= 0
             for n, (field, row) in enumerate(((g_own, first), (g_own, last), (h_own, first), (h_own, last))):
@@ -191,16 +189,59 @@ _NO_OWN_LINES = (np.full((1, 1), -1, dtype=np.int32), np.zeros((1, 1)), np.zeros
 _NO_COUPLING = np.zeros(1)
 
 
-def _masked_couplings(axis, lower, diag, upper, fixed, first, last, couple_low, couple_high, lanes):
-    """g and h of the lines of the block that hold a fixed row in first..last: (lane, g_own, h_own) with
-    lane (lanes, int32) the row of g_own / h_own (each (count, size along axis)) that holds a line's own
-    g and h, -1 for the lines that take the shared ones."""
-    rows = fixed[1:-1, first:last + 1, 1:-1] if axis == 1 else fixed[1:-1, 1:-1, first:last + 1]
-    flagged = np.any(rows, axis=axis)
-    lane = np.full(lanes, -1, dtype=np.int32)
-    count = int(np.count_nonzero(flagged))
-    lane[flagged] = np.arange(count, dtype=np.int32)
-    lane_a, lane_b = (np.ascontiguousarray(v, dtype=np.int64) for v in np.nonzero(flagged))
+def _flagged_lanes(fixed, rhs, axis, first, last, lanes):
+    """(mask, flagged, count): the mask as uint8 (None where no line holds a fixed row), flagged (lanes, uint8)
+    marking the interior lines along ``axis`` that hold a fixed row in rows first..last (:func:`_mark_lanes`),
+    and how many do."""
+    if fixed is None:
+        return None, None, 0
+    mask, _, words = tridiagonal._checked_mask(fixed, rhs)
+    flagged = np.empty(lanes, dtype=np.uint8)
+    count = int(_mark_lanes(mask, words, axis, first, last, flagged))
+    return (mask if count else None), flagged, count
+
+
+@nb.njit(parallel=True, **_JIT)
+def _mark_lanes(mask, words, axis, first, last, flagged):
+    """flagged[a - 1, b - 1] = 1 where the line (a, b) along ``axis`` (1 or 2) of the uint8 mask (halo layout)
+    has a set value in rows first..last, else 0; returns the number of such lines.  An x-slab is read byte by
+    byte only where its words over those rows are not all zero (:func:`tridiagonal._bytes_set`)."""
+    s1, s2 = mask.shape[1], mask.shape[2]
+    count = 0
+    for a in nb.prange(1, mask.shape[0] - 1):
+        row = flagged[a - 1]
+        row[:] = 0
+        slab = a * s1 * s2
+        b0 = slab + first * s2 + 1 if axis == 1 else slab + s2 + first
+        b1 = slab + last * s2 + s2 - 2 if axis == 1 else slab + (s1 - 2) * s2 + last
+        if not tridiagonal._bytes_set(words, b0, b1):
+            continue
+        if axis == 1:
+            for r in range(first, last + 1):
+                for b in range(1, s2 - 1):
+                    row[b - 1] |= mask[a, r, b]
+        else:
+            for b in range(1, s1 - 1):
+                acc = np.uint8(0)
+                for r in range(first, last + 1):
+                    acc |= mask[a, b, r]
+                row[b - 1] = acc
+        n = 0
+        for b in range(row.size):
+            row[b] = 1 if row[b] != 0 else 0
+            n += row[b]
+        count += n
+    return count
+
+
+def _masked_couplings(axis, lower, diag, upper, fixed, first, last, couple_low, couple_high, flagged, count):
+    """g and h of the ``count`` lines of the block that hold a fixed row in first..last (``flagged``:
+    :func:`_flagged_lanes`): (lane, g_own, h_own) with lane (lanes, int32) the row of g_own / h_own (each
+    (count, size along axis)) that holds a line's own g and h, -1 for the lines that take the shared ones."""
+    marked = flagged.view(np.bool_)
+    lane = np.full(flagged.shape, -1, dtype=np.int32)
+    lane[marked] = np.arange(count, dtype=np.int32)
+    lane_a, lane_b = (np.ascontiguousarray(v, dtype=np.int64) for v in np.nonzero(marked))
     size = fixed.shape[axis]
     g_own, h_own = np.zeros((count, size)), np.zeros((count, size))
     _own_lines_couplings(fixed, axis, lower, diag, upper, first, last, couple_low, couple_high, lane_a, lane_b,
