@@ -158,11 +158,11 @@ def test_split_lines_block_solve_with_precomputed_pivots():
 
 
 @pytest.mark.parametrize("axis", (1, 2))
-def test_split_lines_flag_the_lanes_with_fixed_rows(axis):
-    """The split sweeps' lane flags (read eight mask bytes at a time, x-slabs without a set byte skipped) mark
-    exactly the interior lines with a fixed row in the block's rows first..last, against numpy's any, for small
-    bodies (most x-slabs empty), points next to the rows' ends and an empty mask."""
-    from ibm_solver.ns.partitioned import _flagged_lanes
+def test_split_lines_find_the_first_and_last_fixed_rows(axis):
+    """The split sweeps' first and last fixed row of each line (the mask read eight bytes at a time, x-slabs
+    without a set byte skipped) against numpy, for small bodies (most x-slabs empty), points next to the rows'
+    ends and an empty mask."""
+    from ibm_solver.ns.partitioned import _fixed_row_ends
 
     rng = np.random.default_rng(11 + axis)
     shape = (13, 11, 17)
@@ -178,9 +178,63 @@ def test_split_lines_flag_the_lanes_with_fixed_rows(axis):
         last = int(rng.integers(first, shape[axis] - 1))
         rows = [slice(1, -1)] * 3
         rows[axis] = slice(first, last + 1)
-        expect = np.any(fixed[tuple(rows)], axis=axis)
-        mask, flagged, count = _flagged_lanes(fixed, rhs, axis, first, last, lanes)
-        assert np.array_equal(flagged.view(bool), expect), (trial, first, last)
-        assert count == int(np.count_nonzero(expect))
+        lines = np.moveaxis(fixed[tuple(rows)], axis, -1)
+        flagged = np.any(lines, axis=-1)
+        expect_first = np.where(flagged, first + np.argmax(lines, axis=-1), last + 1)
+        expect_last = np.where(flagged, last - np.argmax(lines[..., ::-1], axis=-1), first - 1)
+        mask, first_fixed, last_fixed, count = _fixed_row_ends(fixed, rhs, axis, first, last, lanes)
+        assert np.array_equal(first_fixed, expect_first), (trial, first, last)
+        assert np.array_equal(last_fixed, expect_last), (trial, first, last)
+        assert count == int(np.count_nonzero(flagged))
         assert (mask is None) == (count == 0)
-    assert _flagged_lanes(None, rhs, axis, 1, 5, lanes) == (None, None, 0)
+    assert _fixed_row_ends(None, rhs, axis, 1, 5, lanes) == (None, None, None, 0)
+
+
+def _own_elimination(lower, diag, upper, fixed_rows, first, last, couple_low, couple_high):
+    """g and h of one line (rows first..last) with its fixed rows as identity rows, eliminated row by row."""
+    size = lower.size
+    cp, g, h = np.zeros(size), np.zeros(size), np.zeros(size)
+    for r in range(first, last + 1):
+        keep = 0.0 if r in fixed_rows else 1.0
+        lo, d, up = lower[r] * keep, diag[r] * keep + (1.0 - keep), upper[r] * keep
+        rg = -lower[first] * keep if (r == first and couple_low) else 0.0
+        rh = -upper[last] * keep if (r == last and couple_high) else 0.0
+        if r > first:
+            d -= lo * cp[r - 1]
+            rg -= lo * g[r - 1]
+            rh -= lo * h[r - 1]
+        inv = 1.0 / d
+        cp[r], g[r], h[r] = up * inv, rg * inv, rh * inv
+    for r in range(last - 1, first - 1, -1):
+        g[r] -= cp[r] * g[r + 1]
+        h[r] -= cp[r] * h[r + 1]
+    return g, h
+
+
+@pytest.mark.parametrize("couple_low, couple_high", ((True, True), (False, True), (True, False)))
+def test_split_lines_couplings_of_lines_with_fixed_rows(couple_low, couple_high):
+    """The coupling solutions g and h of the split lines with fixed rows, one row of g per first fixed row and
+    one of h per last fixed row, equal every line's own elimination bit for bit (at weak and strong coupling,
+    fixed rows at the block's ends and in runs)."""
+    from ibm_solver.ns.partitioned import _masked_couplings
+
+    rng = np.random.default_rng(5)
+    size, first, last = 24, 1, 22
+    for beta in (2e-4, 0.3, 40.0):
+        lower = -beta * rng.uniform(0.5, 1.5, size)
+        upper = -beta * rng.uniform(0.5, 1.5, size)
+        diag = 1.0 - lower - upper
+        lines = [sorted(set(rng.integers(first, last + 1, rng.integers(1, 6)).tolist())) for _ in range(40)]
+        lines += [[first], [last], [first, last], list(range(5, 9)), []]
+        first_fixed = np.array([[min(rows, default=last + 1) for rows in lines]], dtype=np.int32)
+        last_fixed = np.array([[max(rows, default=first - 1) for rows in lines]], dtype=np.int32)
+        lane, g_own, h_own = _masked_couplings(lower, diag, upper, first, last, couple_low, couple_high,
+                                               first_fixed, last_fixed)
+        for n, rows in enumerate(lines):
+            if not rows:
+                assert lane[0, 0, n] == -1 and lane[1, 0, n] == -1
+                continue
+            g, h = _own_elimination(lower, diag, upper, set(rows), first, last, couple_low, couple_high)
+            assert np.array_equal(g_own[lane[0, 0, n], first:last + 1], g[first:last + 1]), (beta, rows)
+            assert np.array_equal(h_own[lane[1, 0, n], first:last + 1], h[first:last + 1]), (beta, rows)
+        assert g_own.shape[0] == len({min(r) for r in lines if r})

@@ -11,8 +11,10 @@ where y solves the block's rows with a = b = 0, g solves them with right-hand si
 ``-lower[first]`` in row first (zero elsewhere) and h with ``-upper[last]`` in row last.  Fixed
 rows (identity rows of the ``fixed`` mask) hold ``x = rhs`` and do not couple: a fixed row first
 (or last) has g = 0 (h = 0).  g and h are the same for every line without a fixed row in the block
-(1D, computed once); each line with one (a body's forcing points) gets its own, by one more
-elimination of that line alone.
+(1D, computed once).  A line with one (a body's forcing points) has g = 0 from its first fixed row on
+and h = 0 up to its last, and elsewhere g depends on the first fixed row only and h on the last only:
+one row of g per first fixed row that occurs and one of h per last fixed row, shared by the lines that
+have it.
 
 The block's first and last values u_r = x[first], v_r = x[last] then satisfy, for every line,
 
@@ -76,7 +78,7 @@ def solve_split_lines(comm, axis: int, lower: np.ndarray, diag: np.ndarray, uppe
     lanes = _lane_shape(rhs.shape, axis)
     ends = _buffer(scratch, ("ends", axis), (6,) + lanes)
     if active:
-        fixed, flagged, count = _flagged_lanes(fixed, rhs, axis, first, last, lanes)
+        fixed, first_fixed, last_fixed, count = _fixed_row_ends(fixed, rhs, axis, first, last, lanes)
         tridiagonal.solve_along_axis(axis, lower, diag, upper, rhs, first, last, False, fixed=fixed, work=work)
         g, h = _shared_couplings(axis, lower, diag, upper, rhs.shape[axis], first, last, couple_low, couple_high)
         for n, (field, row) in enumerate(((rhs, first), (rhs, last), (g, first), (g, last), (h, first),
@@ -84,12 +86,14 @@ def solve_split_lines(comm, axis: int, lower: np.ndarray, diag: np.ndarray, uppe
             ends[n] = _row_plane(field, axis, row)
         own = _NO_OWN_LINES
         if count:
-            own = _masked_couplings(axis, lower, diag, upper, fixed, first, last, couple_low, couple_high, flagged,
-                                    count)
+            own = _masked_couplings(lower, diag, upper, first, last, couple_low, couple_high, first_fixed,
+                                    last_fixed)
             lane, g_own, h_own = own
-            flagged = lane >= 0
-            for n, (field, row) in enumerate(((g_own, first), (g_own, last), (h_own, first), (h_own, last))):
-                ends[2 + n][flagged] = field[lane[flagged], row]
+            flagged = lane[0] >= 0
+            rows_g, rows_h = lane[0][flagged], lane[1][flagged]
+            for n, (field, rows, row) in enumerate(((g_own, rows_g, first), (g_own, rows_g, last),
+                                                    (h_own, rows_h, first), (h_own, rows_h, last))):
+                ends[2 + n][flagged] = field[rows, row]
     else:
         ends[...] = 0.0
     below, above = exchange_ends(comm, ends, periodic, scratch, axis)
@@ -185,96 +189,114 @@ def _shared_couplings(axis, lower, diag, upper, size, first, last, couple_low, c
     return out
 
 
-_NO_OWN_LINES = (np.full((1, 1), -1, dtype=np.int32), np.zeros((1, 1)), np.zeros((1, 1)))
+_NO_OWN_LINES = (np.full((2, 1, 1), -1, dtype=np.int32), np.zeros((1, 1)), np.zeros((1, 1)))
 _NO_COUPLING = np.zeros(1)
 
 
-def _flagged_lanes(fixed, rhs, axis, first, last, lanes):
-    """(mask, flagged, count): the mask as uint8 (None where no line holds a fixed row), flagged (lanes, uint8)
-    marking the interior lines along ``axis`` that hold a fixed row in rows first..last (:func:`_mark_lanes`),
-    and how many do."""
+def _fixed_row_ends(fixed, rhs, axis, first, last, lanes):
+    """(mask, first_fixed, last_fixed, count): the mask as uint8 (None where no line holds a fixed row in rows
+    first..last), the first and the last fixed row of each interior line along ``axis`` in those rows (int32 of
+    shape lanes; last + 1 and first - 1 for a line without one: :func:`_mark_fixed_rows`), and how many lines
+    hold one."""
     if fixed is None:
-        return None, None, 0
+        return None, None, None, 0
     mask, _, words = tridiagonal._checked_mask(fixed, rhs)
-    flagged = np.empty(lanes, dtype=np.uint8)
-    count = int(_mark_lanes(mask, words, axis, first, last, flagged))
-    return (mask if count else None), flagged, count
+    first_fixed, last_fixed = np.empty(lanes, dtype=np.int32), np.empty(lanes, dtype=np.int32)
+    count = int(_mark_fixed_rows(mask, words, axis, first, last, first_fixed, last_fixed))
+    return (mask if count else None), first_fixed, last_fixed, count
 
 
 @nb.njit(parallel=True, **_JIT)
-def _mark_lanes(mask, words, axis, first, last, flagged):
-    """flagged[a - 1, b - 1] = 1 where the line (a, b) along ``axis`` (1 or 2) of the uint8 mask (halo layout)
-    has a set value in rows first..last, else 0; returns the number of such lines.  An x-slab is read byte by
-    byte only where its words over those rows are not all zero (:func:`tridiagonal._bytes_set`)."""
+def _mark_fixed_rows(mask, words, axis, first, last, first_fixed, last_fixed):
+    """first_fixed[a - 1, b - 1] and last_fixed[a - 1, b - 1]: the first and the last row r in first..last where the
+    line (a, b) along ``axis`` (1 or 2) of the uint8 mask (halo layout) is set (last + 1 and first - 1 where it is
+    set in none); returns the number of lines set in some row.  An x-slab is read byte by byte only where its
+    words over those rows are not all zero (:func:`tridiagonal._bytes_set`)."""
     s1, s2 = mask.shape[1], mask.shape[2]
     count = 0
     for a in nb.prange(1, mask.shape[0] - 1):
-        row = flagged[a - 1]
-        row[:] = 0
+        lo, hi = first_fixed[a - 1], last_fixed[a - 1]
+        lo[:] = last + 1
+        hi[:] = first - 1
         slab = a * s1 * s2
         b0 = slab + first * s2 + 1 if axis == 1 else slab + s2 + first
         b1 = slab + last * s2 + s2 - 2 if axis == 1 else slab + (s1 - 2) * s2 + last
         if not tridiagonal._bytes_set(words, b0, b1):
             continue
         if axis == 1:
+            for r in range(last, first - 1, -1):
+                for b in range(1, s2 - 1):
+                    lo[b - 1] = r if mask[a, r, b] else lo[b - 1]
             for r in range(first, last + 1):
                 for b in range(1, s2 - 1):
-                    row[b - 1] |= mask[a, r, b]
+                    hi[b - 1] = r if mask[a, r, b] else hi[b - 1]
         else:
             for b in range(1, s1 - 1):
-                acc = np.uint8(0)
                 for r in range(first, last + 1):
-                    acc |= mask[a, b, r]
-                row[b - 1] = acc
+                    if mask[a, b, r]:
+                        lo[b - 1] = min(lo[b - 1], r)
+                        hi[b - 1] = r
         n = 0
-        for b in range(row.size):
-            row[b] = 1 if row[b] != 0 else 0
-            n += row[b]
+        for b in range(lo.size):
+            n += 1 if lo[b] <= last else 0
         count += n
     return count
 
 
-def _masked_couplings(axis, lower, diag, upper, fixed, first, last, couple_low, couple_high, flagged, count):
-    """g and h of the ``count`` lines of the block that hold a fixed row in first..last (``flagged``:
-    :func:`_flagged_lanes`): (lane, g_own, h_own) with lane (lanes, int32) the row of g_own / h_own (each
-    (count, size along axis)) that holds a line's own g and h, -1 for the lines that take the shared ones."""
-    marked = flagged.view(np.bool_)
-    lane = np.full(flagged.shape, -1, dtype=np.int32)
-    lane[marked] = np.arange(count, dtype=np.int32)
-    lane_a, lane_b = (np.ascontiguousarray(v, dtype=np.int64) for v in np.nonzero(marked))
-    size = fixed.shape[axis]
-    g_own, h_own = np.zeros((count, size)), np.zeros((count, size))
-    _own_lines_couplings(fixed, axis, lower, diag, upper, first, last, couple_low, couple_high, lane_a, lane_b,
-                         g_own, h_own)
+def _masked_couplings(lower, diag, upper, first, last, couple_low, couple_high, first_fixed, last_fixed):
+    """g and h of the lines of the block that hold a fixed row in first..last (:func:`_fixed_row_ends`):
+    (lane, g_own, h_own).  A line's g is zero from its first fixed row on and, before it, depends on that row
+    only; its h is zero up to its last fixed row and, after it, depends on that row only (the elimination
+    restarts there).  So g_own holds one row of g per first fixed row that occurs and h_own one row of h per last
+    fixed row (each (count, size along the axis), :func:`_coupling_tables`), and lane (2, lanes; int32) gives each
+    line its row of g_own (lane[0]) and of h_own (lane[1]), -1 for the lines that take the shared g and h."""
+    flagged = first_fixed <= last
+    first_rows, g_row = np.unique(first_fixed[flagged], return_inverse=True)
+    last_rows, h_row = np.unique(last_fixed[flagged], return_inverse=True)
+    lane = np.full((2,) + first_fixed.shape, -1, dtype=np.int32)
+    lane[0][flagged], lane[1][flagged] = g_row, h_row
+    g_own, h_own = np.zeros((first_rows.size, lower.size)), np.zeros((last_rows.size, lower.size))
+    _coupling_tables(lower, diag, upper, first, last, couple_low, couple_high, first_rows.astype(np.int64),
+                     last_rows.astype(np.int64), g_own, h_own)
     return lane, g_own, h_own
 
 
-@nb.njit(parallel=True, **_JIT)
-def _own_lines_couplings(fixed, axis, lower, diag, upper, first, last, couple_low, couple_high, lane_a, lane_b,
-                         g, h):
-    """g[n] and h[n] (rows first..last) of the line (lane_a[n], lane_b[n]) (interior lane indices) with its
-    fixed rows as identity rows: the block solves of -lower[first] e_first and -upper[last] e_last (zero
-    where that row is fixed, or without the coupling)."""
-    for n in nb.prange(lane_a.size):
-        a, b = lane_a[n] + 1, lane_b[n] + 1
-        cp = np.empty(last + 1)
-        for r in range(first, last + 1):
-            f = fixed[a, r, b] if axis == 1 else fixed[a, b, r]
-            keep = 0.0 if f else 1.0
-            lo, d, up = lower[r] * keep, diag[r] * keep + (1.0 - keep), upper[r] * keep
-            rg = -lower[first] * keep if (r == first and couple_low) else 0.0
-            rh = -upper[last] * keep if (r == last and couple_high) else 0.0
-            if r > first:
-                d -= lo * cp[r - 1]
-                rg -= lo * g[n, r - 1]
-                rh -= lo * h[n, r - 1]
+@nb.njit(**_JIT)
+def _coupling_tables(lower, diag, upper, first, last, couple_low, couple_high, first_rows, last_rows, g, h):
+    """g[n] (rows first..last): the block solve of -lower[first] e_first (zero without the coupling) for a line
+    whose first fixed row is first_rows[n] (an identity row, so g is zero from there on and the rows before it
+    are eliminated as in a line without fixed rows); h[n]: that of -upper[last] e_last for a line whose last
+    fixed row is last_rows[n] (the elimination restarts after it; h is zero up to it).  The arithmetic is a
+    single line's elimination with its fixed rows as identity rows, so each line's g and h are those of its own
+    elimination bit for bit (up to the sign of zeros)."""
+    cp, forward = np.zeros(last + 1), np.zeros(last + 1)
+    for r in range(first, last + 1):
+        d, rg = diag[r], (-lower[first] if (r == first and couple_low) else 0.0)
+        if r > first:
+            d -= lower[r] * cp[r - 1]
+            rg -= lower[r] * forward[r - 1]
+        inv = 1.0 / d
+        cp[r] = upper[r] * inv
+        forward[r] = rg * inv
+    for n in range(first_rows.size):
+        f = first_rows[n]
+        if f > first:
+            g[n, f - 1] = forward[f - 1]
+        for r in range(f - 2, first - 1, -1):
+            g[n, r] = forward[r] - cp[r] * g[n, r + 1]
+    restarted = np.zeros(last + 1)
+    for n in range(last_rows.size):
+        f = last_rows[n]
+        if f == last or not couple_high:
+            continue
+        for r in range(f + 1, last + 1):
+            d = diag[r] - lower[r] * restarted[r - 1] if r > f + 1 else diag[r]
             inv = 1.0 / d
-            cp[r] = up * inv
-            g[n, r] = rg * inv
-            h[n, r] = rh * inv
-        for r in range(last - 1, first - 1, -1):
-            g[n, r] -= cp[r] * g[n, r + 1]
-            h[n, r] -= cp[r] * h[n, r + 1]
+            restarted[r] = upper[r] * inv
+            if r == last:
+                h[n, r] = -upper[last] * inv
+        for r in range(last - 1, f, -1):
+            h[n, r] = 0.0 - restarted[r] * h[n, r + 1]
 
 
 def _double():
@@ -357,9 +379,9 @@ def _combine_y_slab(x, i, first, last, below, above, g, h, lane, g_own, h_own, h
         gj, hj = g[j], h[j]
         for k in range(1, n2 + 1):
             a, b = below[i - 1, k - 1], above[i - 1, k - 1]
-            own = lane[i - 1, k - 1] if has_own else -1
+            own = lane[0, i - 1, k - 1] if has_own else -1
             if own >= 0:
-                value = x[i, j, k] + a * g_own[own, j] + b * h_own[own, j]
+                value = x[i, j, k] + a * g_own[own, j] + b * h_own[lane[1, i - 1, k - 1], j]
             else:
                 value = x[i, j, k] + a * gj + b * hj
             x[i, j, k] = value
@@ -370,7 +392,7 @@ def _combine_y_slab(x, i, first, last, below, above, g, h, lane, g_own, h_own, h
 @nb.njit(parallel=True, **_JIT)
 def _combine(x, axis, first, last, below, above, g, h, lane, g_own, h_own, has_own, target, accumulate):
     """x += below g + above h on rows first..last along ``axis``; g, h: 1D along ``axis``, the couplings of
-    the lines without fixed rows; the lines with ``lane >= 0`` (``has_own``) take g_own[lane], h_own[lane]
+    the lines without fixed rows; the lines with ``lane[0] >= 0`` (``has_own``) take g_own[lane[0]], h_own[lane[1]]
     instead.  target += x if accumulate."""
     n0, n1, n2 = x.shape[0] - 2, x.shape[1] - 2, x.shape[2] - 2
     for i in nb.prange(1, n0 + 1):
@@ -378,11 +400,12 @@ def _combine(x, axis, first, last, below, above, g, h, lane, g_own, h_own, has_o
             _combine_y_slab(x, i, first, last, below, above, g, h, lane, g_own, h_own, has_own, target, accumulate)
             continue
         for j in range(1, n1 + 1):
-            own = lane[i - 1, j - 1] if has_own else -1
+            own = lane[0, i - 1, j - 1] if has_own else -1
+            own_h = lane[1, i - 1, j - 1] if has_own else -1
             a, b = below[i - 1, j - 1], above[i - 1, j - 1]
             for k in range(max(first, 1), min(last, n2) + 1):
                 if own >= 0:
-                    value = x[i, j, k] + a * g_own[own, k] + b * h_own[own, k]
+                    value = x[i, j, k] + a * g_own[own, k] + b * h_own[own_h, k]
                 else:
                     value = x[i, j, k] + a * g[k] + b * h[k]
                 x[i, j, k] = value
