@@ -19,7 +19,7 @@ ETA_WINDOW_S = 600.0
 #: history samples of (wall, step, t) are kept at least this far apart in t, as a fraction of the period (or, without
 #: one, of the segment's simulated time), and in wall time [s]
 SAMPLE_FRACTION = 1.0 / 500.0
-SAMPLE_WALL_S = 1.0
+SAMPLE_WALL_S = 5.0
 #: the bar and its line are redrawn at most this often [s]
 BAR_REFRESH_S = 0.2
 
@@ -59,7 +59,7 @@ class Progress:
         self.excluded_seconds = 0.0    # wall time the ETA leaves out (numba compilation)
         self._history = deque([(0.0, start_step, start_t)])   # (work wall time [s], step, t), thinned
         span = period if period else (end_time - start_t if end_time is not None else 0.0)
-        self._sample_dt = SAMPLE_FRACTION * max(span, 0.0)
+        self._sample_dt = SAMPLE_FRACTION * span if span > 0.0 else math.inf
         self._bar_refreshed = -math.inf
         if mode == "bar":
             from tqdm import tqdm
