@@ -16,8 +16,8 @@ logger = logging.getLogger(__name__)
 
 #: the wall time per step is measured over this much recent wall time [s] (the whole segment while shorter)
 ETA_WINDOW_S = 600.0
-#: history samples of (wall, step, t) are kept at least this far apart in t, as a fraction of the period (or, without
-#: one, of the segment's simulated time), and in wall time [s]
+#: a history sample of (wall, step, t) is taken once t has advanced by this fraction of the period (without one, of
+#: the segment's simulated time) or the wall time by SAMPLE_WALL_S [s] since the last one
 SAMPLE_FRACTION = 1.0 / 500.0
 SAMPLE_WALL_S = 5.0
 #: the bar and its line are redrawn at most this often [s]
