@@ -36,12 +36,13 @@ def _format_eta(seconds: float) -> str:
 class Progress:
     """Reports progress towards ``end_time`` and/or ``max_steps`` (whichever comes first).
 
-    mode: "auto" (bar on a TTY, lines otherwise), "bar", "line" or "none".
+    mode: "auto" (bar on a TTY, lines otherwise), "bar", "line" or "none".  history: optional (t, step) arrays of
+    the run's steps before this segment (a restart's earlier records), for the ETA's time-step history.
     """
 
     def __init__(self, *, end_time: float | None, max_steps: int | None, start_t: float = 0.0,
                  start_step: int = 0, period: float | None = None, enabled: bool = True,
-                 mode: str = "auto", line_every: int = 50, stream=None):
+                 mode: str = "auto", line_every: int = 50, stream=None, history=None):
         self.end_time = end_time
         self.max_steps = max_steps
         self.start_t = start_t
@@ -57,9 +58,16 @@ class Progress:
         self._bar = None
         self._wall0 = time.perf_counter()
         self.excluded_seconds = 0.0    # wall time the ETA leaves out (numba compilation)
-        self._history = deque([(0.0, start_step, start_t)])   # (work wall time [s], step, t), thinned
         span = period if period else (end_time - start_t if end_time is not None else 0.0)
         self._sample_dt = SAMPLE_FRACTION * span if span > 0.0 else math.inf
+        self._walls = deque([(0.0, start_step, start_t)])   # (work wall time [s], step, t) of this segment
+        self._steps = deque()                               # (t, step) of the run, thinned by t
+        for t_k, step_k in zip(*(history if history is not None else ((), ()))):
+            later = not self._steps or t_k - self._steps[-1][0] >= self._sample_dt
+            if t_k < start_t and step_k < start_step and later:
+                self._steps.append((float(t_k), int(step_k)))
+        self._steps.append((start_t, start_step))
+        self._origin_t = self._steps[0][0]                  # where the run's simulated time started
         self._bar_refreshed = -math.inf
         if mode == "bar":
             from tqdm import tqdm
@@ -80,17 +88,18 @@ class Progress:
 
         The wall time per step is that of the last ``ETA_WINDOW_S`` of wall time (the whole segment while it is
         shorter), so that the estimate follows a machine whose load changes; the excluded seconds (numba
-        compilation) are left out.  The steps to ``end_time`` follow the time step's recent history: with a
-        period and a whole period run in this segment, the last period's steps repeat (phase by phase, so that the
-        remaining part of a period counts the steps its phases took a period earlier); otherwise at the step
-        rate of the more recent of the last ``ETA_WINDOW_S`` and the second half of the segment's simulated time
-        (which leaves out a start from rest, where the time step is large until the flow moves)."""
+        compilation) are left out.  The steps to ``end_time`` follow the time step's history (that of the run's
+        earlier segments too, where ``history`` gave it): with a period and a whole period of history, the last
+        period's steps repeat (phase by phase, so that the remaining part of a period counts the steps its phases
+        took a period earlier); otherwise at the step rate of the more recent of the last ``ETA_WINDOW_S`` and the
+        second half of the run's simulated time (which leaves out a start from rest, where the time step is large
+        until the flow moves)."""
         work = self._work(now)
         self._record(work, step, t)
-        history = self._history
-        w0, s0, t_window = next(((w, k, tk) for w, k, tk in history if w >= work - ETA_WINDOW_S), history[-1])
-        if step <= s0 and len(history) > 1:
-            w0, s0, t_window = history[0]
+        walls = self._walls
+        w0, s0, t_window = next(((w, k, tk) for w, k, tk in walls if w >= work - ETA_WINDOW_S), walls[-1])
+        if step <= s0:
+            w0, s0, t_window = walls[0]
         if step <= s0:
             return math.inf
         per_step = (work - w0) / (step - s0)
@@ -107,18 +116,21 @@ class Progress:
         return max(now - self._wall0 - self.excluded_seconds, 0.0)
 
     def _record(self, work, step, t):
-        history = self._history
-        w_last, s_last, t_last = history[-1]
-        if step > s_last and (t - t_last >= self._sample_dt or work - w_last >= SAMPLE_WALL_S):
-            history.append((work, step, t))
-        t_keep = t - self.period if self.period else 0.5 * (self.start_t + t)
-        while len(history) > 2 and history[1][0] <= work - ETA_WINDOW_S and history[1][2] <= t_keep:
-            history.popleft()
+        walls, steps = self._walls, self._steps
+        if step > walls[-1][1] and work - walls[-1][0] >= SAMPLE_WALL_S:
+            walls.append((work, step, t))
+        while len(walls) > 2 and walls[1][0] <= work - ETA_WINDOW_S:
+            walls.popleft()
+        if step > steps[-1][1] and t - steps[-1][0] >= self._sample_dt:
+            steps.append((t, step))
+        t_keep = t - self.period if self.period else 0.5 * (self._origin_t + t)   # the oldest t an estimate reads
+        while len(steps) > 2 and steps[1][0] <= t_keep:
+            steps.popleft()
 
     def _steps_at(self, t_query, step, t):
         """The step count at simulated time t_query, interpolated in the history (t = now's time, at ``step``)."""
-        ts = [tk for _, _, tk in self._history] + [t]
-        ks = [k for _, k, _ in self._history] + [step]
+        ts = [tk for tk, _ in self._steps] + [t]
+        ks = [k for _, k in self._steps] + [step]
         return float(np.interp(t_query, ts, ks))
 
     def _steps_to_end(self, step, t, t_window):
@@ -126,13 +138,13 @@ class Progress:
         if left <= 0.0:
             return 0.0
         period = self.period
-        if period and self._history[0][2] <= t - period:
+        if period and self._steps[0][0] <= t - period:
             whole, part = divmod(left, period)
             back = self._steps_at(t - period, step, t)
             return whole * (step - back) + self._steps_at(t - period + part, step, t) - back
-        t_from = max(0.5 * (self.start_t + t), t_window)
+        t_from = max(0.5 * (self._origin_t + t), t_window)
         if t <= t_from:
-            t_from = self._history[0][2]
+            t_from = self._steps[0][0]
         if t <= t_from:
             return math.inf
         return left * (step - self._steps_at(t_from, step, t)) / (t - t_from)

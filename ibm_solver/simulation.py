@@ -342,9 +342,13 @@ class Simulation:
     def run(self) -> dict:
         """Advance to the end time / step count; returns the summary (also written to summary.json)."""
         out = self.output_cfg
+        earlier = None     # a restart's earlier records: the ETA reads their time steps
+        if self.restarted_from is not None and self.is_root:
+            earlier = (self.timeseries.column("t"), self.timeseries.column("step"))
         progress = Progress(end_time=self.time_cfg["end_time"], max_steps=self.time_cfg["steps"],
                             start_t=self.state.t, start_step=self.state.step, period=self.period,
-                            enabled=self.is_root, mode=self.progress_mode, line_every=out["progress_every"])
+                            enabled=self.is_root, mode=self.progress_mode, line_every=out["progress_every"],
+                            history=earlier)
         logger.info("case %s: %d x %d x %d = %d cells, Re = %g, %s", self.case.name, *self.grid.shape, self.cells,
                     self.case["flow"]["reynolds"],
                     f"CFL {self.cfl_target:g}" if self.time_cfg["adaptive"] else f"dt {self.time_cfg['dt']:g}")

@@ -58,8 +58,8 @@ def main(argv=None) -> int:
             worst = max(worst, abs(eta - true) / true)
             worst_pace = max(worst_pace, abs(pace - true) / true)
         if k in marks:
-            print(f"| {marks[k]:g} | {ts[k] / args.period:.3f} | {true / 60:.1f} | {eta / 60:.1f} ({(eta - true) / true:+.1%})"
-                  f" | {pace / 60:.1f} ({(pace - true) / true:+.1%}) |")
+            print(f"| {marks[k]:g} | {ts[k] / args.period:.3f} | {true / 60:.1f} "
+                  f"| {eta / 60:.1f} ({(eta - true) / true:+.1%}) | {pace / 60:.1f} ({(pace - true) / true:+.1%}) |")
     print(f"largest error from 20 min on, while at least 5 min remain: ETA {worst:.1%}, pace of the last window "
           f"{worst_pace:.1%}")
     return 0

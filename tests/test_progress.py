@@ -89,3 +89,27 @@ def test_compilation_is_left_out_and_no_progress_is_unknown():
     assert math.isinf(p.eta_seconds(0, 0.0, now=5.0))
     p.excluded_seconds = 90.0           # 90 of the first 100 s compiled kernels
     assert p.eta_seconds(10, 1.0, now=100.0) == pytest.approx(10.0 * 99.0, rel=1e-9)
+
+
+def test_eta_after_a_restart_reads_the_earlier_periods():
+    """A restart (here after 3.2 periods) given the earlier records' (t, step) counts the last period's phases at
+    once; without them, the first minutes of the segment take the step rate of the segment so far."""
+    period, end_time = 10.0, 100.0
+    dts, t = [], 0.0
+    while t < end_time + 1.0:
+        dts.append(0.01 * (1.0 + 0.5 * math.sin(2.0 * math.pi * t / period)))
+        t += dts[-1]
+    times = np.cumsum(dts)
+    start = int(np.searchsorted(times, 3.2 * period))
+    records = (times[:start:10], np.arange(1, start + 1)[::10])    # every tenth step, as the time series keeps
+    etas = {}
+    for seeded in (True, False):
+        p = Progress(end_time=end_time, max_steps=None, period=period, enabled=False,
+                     start_t=float(times[start - 1]), start_step=start, history=records if seeded else None)
+        p._wall0 = 0.0
+        for k in range(start, start + 200):      # 200 steps (0.2 periods) into the segment
+            eta = p.eta_seconds(k + 1, float(times[k]), now=float(k + 1 - start))
+        etas[seeded] = eta
+    true = float(np.count_nonzero(times[start + 200:] < end_time - 1e-12) + 1)
+    assert etas[True] == pytest.approx(true, rel=0.01)
+    assert abs(etas[False] - true) > 0.05 * true
