@@ -224,12 +224,11 @@ def _mark_fixed_rows(mask, words, axis, first, last, first_fixed, last_fixed):
         if not tridiagonal._bytes_set(words, b0, b1):
             continue
         if axis == 1:
-            for r in range(last, first - 1, -1):
-                for b in range(1, s2 - 1):
-                    lo[b - 1] = r if mask[a, r, b] else lo[b - 1]
             for r in range(first, last + 1):
                 for b in range(1, s2 - 1):
-                    hi[b - 1] = r if mask[a, r, b] else hi[b - 1]
+                    set_here = mask[a, r, b] != 0
+                    lo[b - 1] = r if (set_here and lo[b - 1] > last) else lo[b - 1]
+                    hi[b - 1] = r if set_here else hi[b - 1]
         else:
             for b in range(1, s1 - 1):
                 for r in range(first, last + 1):
