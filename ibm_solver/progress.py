@@ -127,27 +127,23 @@ class Progress:
         while len(steps) > 2 and steps[1][0] <= t_keep:
             steps.popleft()
 
-    def _steps_at(self, t_query, step, t):
-        """The step count at simulated time t_query, interpolated in the history (t = now's time, at ``step``)."""
-        ts = [tk for tk, _ in self._steps] + [t]
-        ks = [k for _, k in self._steps] + [step]
-        return float(np.interp(t_query, ts, ks))
-
     def _steps_to_end(self, step, t, t_window):
         left = self.end_time - t
         if left <= 0.0:
             return 0.0
+        ts = [tk for tk, _ in self._steps] + [t]        # the history, now's (t, step) last
+        ks = [k for _, k in self._steps] + [step]
         period = self.period
-        if period and self._steps[0][0] <= t - period:
+        if period and ts[0] <= t - period:
             whole, part = divmod(left, period)
-            back = self._steps_at(t - period, step, t)
-            return whole * (step - back) + self._steps_at(t - period + part, step, t) - back
+            back, ahead = np.interp([t - period, t - period + part], ts, ks)
+            return whole * (step - back) + ahead - back
         t_from = max(0.5 * (self._origin_t + t), t_window)
         if t <= t_from:
-            t_from = self._steps[0][0]
+            t_from = ts[0]
         if t <= t_from:
             return math.inf
-        return left * (step - self._steps_at(t_from, step, t)) / (t - t_from)
+        return left * (step - float(np.interp(t_from, ts, ks))) / (t - t_from)
 
     def describe(self, step, t, dt, cfl, max_div, wall_per_step) -> str:
         tt = f" t/T={t / self.period:.3f}" if self.period else ""
@@ -163,10 +159,10 @@ class Progress:
         now = time.perf_counter()
         self._record(self._work(now), step, t)
         if self.mode == "bar":
-            if now - self._bar_refreshed < BAR_REFRESH_S and self.fraction(step, t) < 1.0:
+            f = self.fraction(step, t)
+            if now - self._bar_refreshed < BAR_REFRESH_S and f < 1.0:
                 return
             self._bar_refreshed = now
-            f = self.fraction(step, t)
             self._bar.update(int(1000 * f) - self._bar.n)
             self._bar.set_postfix_str(self.describe(step, t, dt, cfl, max_div, wall_per_step), refresh=True)
         elif (step - self.start_step) % self.line_every == 0:
