@@ -4,8 +4,8 @@ scipy's) and set its thread count through ctypes.
 Why: after each BLAS call OpenBLAS's worker threads busy-wait for a while.  A time step calls BLAS only
 for small reductions and the Poisson solver's products (which it splits over its own Python threads,
 OpenBLAS at one thread each), so on a 2-core machine the spinning workers only take a core from the next
-numba kernel: the coarse beetle step ran 293 ns/cell/step with OpenBLAS free and 210 with it at one
-thread (docs/performance.md).  :class:`SingleThreadedBLAS` holds OpenBLAS at one thread around a step.
+numba kernel: the draft beetle step (601,593 cells) ran at 293-298 ns/cell/step with OpenBLAS free and 210
+with it at one thread (docs/performance.md, "The stages of a step").  :class:`SingleThreadedBLAS` holds OpenBLAS at one thread around a step.
 """
 from __future__ import annotations
 
