@@ -159,9 +159,10 @@ def check_y_then_z(dec, seed):
 
 
 def check_exchange_methods(dec, seed):
-    """The split lines' end values exchanged both ways (every block's ends gathered on every rank, or the
-    lines dealt out over the ranks) give the same digits, open and periodic, on each split axis's
-    communicator."""
+    """The split lines' end values exchanged every way the communicator allows (every block's ends gathered
+    on every rank, the lines dealt out over the ranks, and on two ranks for open lines only the values
+    that cross) give the same digits, open and periodic, on each split axis's communicator, with blocks
+    of lines whose ends are fixed rows (g = 0 or h = 0) and a block without active rows (zeros)."""
     from ibm_solver.ns.partitioned import exchange_ends
 
     for comm in (dec.row_comm, dec.col_comm):
@@ -171,12 +172,21 @@ def check_exchange_methods(dec, seed):
         ends = np.empty((6, 5, 7))
         ends[:2] = rng.standard_normal((2, 5, 7))
         ends[2:] = rng.uniform(-0.45, 0.45, (4, 5, 7))
-        for periodic in (False, True):
-            results = [[a.copy() for a in exchange_ends(comm, ends, periodic, {}, "check", gathered=g)]
-                       for g in (True, False)]
-            for a, b in zip(*results):
-                assert np.array_equal(a, b), "exchange methods differ"
-                assert np.all(np.isfinite(a))
+        ends[2:4, 0] = 0.0                     # lines whose first row is fixed: g = 0
+        ends[4:6, 1] = 0.0                     # lines whose last row is fixed: h = 0
+        for inactive in (False, True):
+            if inactive and comm.Get_rank() == comm.Get_size() - 1:
+                ends[...] = 0.0                # a block without active rows sends zeros
+            for periodic in (False, True) if not inactive else (False,):
+                methods = ["gathered", "dealt"] + (["pair"] if comm.Get_size() == 2 and not periodic else [])
+                results = [[a.copy() for a in exchange_ends(comm, ends, periodic, {}, "check", method=m)]
+                           for m in methods]
+                default = [a.copy() for a in exchange_ends(comm, ends, periodic, {}, "check")]
+                for other in results[1:] + [default]:
+                    for a, b in zip(results[0], other):
+                        assert np.array_equal(a, b), f"exchange methods differ ({methods}, periodic {periodic})"
+                for a in results[0]:
+                    assert np.all(np.isfinite(a))
 
 
 def check_gather_scatter(dec, seed):

@@ -98,6 +98,52 @@ def test_partition_method_reduced_system(parts, periodic):
     assert np.all(np.isfinite(out)) and (parts == 1 or np.max(np.abs(out)) > 0.1)
 
 
+def test_two_blocks_exchange_only_the_values_that_cross():
+    """Two blocks of open lines: the pair's neighbouring values, from the lower block's (y_l, h_l) and the
+    upper block's (y_f, g_f) alone, equal the whole reduced system's elimination bit for bit, ends that are
+    fixed rows (g or h 0) and a block without active rows (zeros) included."""
+    from ibm_solver.ns.partitioned import _neighbour_values, _pair_values
+
+    rng = np.random.default_rng(7)
+    lines = 41
+    for inactive in (None, 0, 1):
+        ends = np.empty((2, 6, lines))
+        ends[:, :2] = rng.standard_normal((2, 2, lines))
+        ends[:, 2:] = rng.uniform(-0.45, 0.45, (2, 4, lines))
+        ends[:, 2:4, :5] = 0.0
+        ends[:, 4:6, 5:10] = 0.0
+        if inactive is not None:
+            ends[inactive] = 0.0
+        expect = np.full((2, 2, lines), np.nan)
+        _neighbour_values(ends, False, expect, np.full((17, lines), np.nan))
+        lower_end = np.stack([ends[0, 1], ends[0, 5]])
+        upper_end = np.stack([ends[1, 0], ends[1, 2]])
+        for r in (0, 1):
+            out = np.full((2, lines), np.nan)
+            _pair_values(lower_end, upper_end, r == 1, out)
+            assert np.array_equal(out, expect[r]), (inactive, r)
+        assert inactive is not None or np.max(np.abs(expect)) > 0.1
+
+
+def test_exchange_method_by_ranks_and_periodicity():
+    from ibm_solver.ns.partitioned import GATHERED_CHAIN_RANKS, exchange_ends, exchange_method
+
+    assert exchange_method(2, False) == "pair"
+    assert exchange_method(2, True) == "gathered"
+    assert GATHERED_CHAIN_RANKS == 2 and exchange_method(3, False) == exchange_method(3, True) == "dealt"
+
+    class TwoRanks:
+        def Get_size(self):
+            return 2
+
+        def Get_rank(self):
+            return 0
+
+    for method, periodic in (("pair", True), ("pairs", False)):
+        with pytest.raises(ValueError, match="exchange method"):
+            exchange_ends(TwoRanks(), np.zeros((6, 3, 4)), periodic, {}, "k", method=method)
+
+
 def _run_mpi(ranks, extra=()):
     if MPIEXEC is None:
         pytest.skip("mpiexec not found")

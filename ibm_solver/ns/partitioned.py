@@ -30,7 +30,14 @@ back substitution, and sends every rank its a = v_{r-1}, b = u_{r+1} of those li
 Each rank sends 6 and receives 2 values per line of its block, whatever P.  With at most
 ``GATHERED_CHAIN_RANKS`` ranks the lines are not dealt out: one ``Allgather`` gives every rank the six
 values of every block, and each rank solves the whole systems of its own lines (P times the elimination
-work, one collective instead of two and no packing).  A rank without active
+work, one collective instead of two and no packing).  Two blocks of non-periodic lines need less: the only
+unknowns that couple them are v_0 and u_1, with
+
+    u_1 = (y_1(first) + g_1(first) y_0(last)) / (1 - g_1(first) h_0(last)),   v_0 = y_0(last) + h_0(last) u_1,
+
+so the lower block sends y and h of its last row, the upper block y and g of its first row (one
+``Sendrecv`` of 2 values per line each way), and both evaluate u_1 in the elimination's own arithmetic:
+the same digits as the other two ways.  A rank without active
 rows (its block lies outside ``lo..hi``) sends zeros: its unknowns are 0 and uncoupled.
 
 The result equals the serial solve to round-off (a different order of the same elimination).
@@ -109,24 +116,49 @@ def solve_split_lines(comm, axis: int, lower: np.ndarray, diag: np.ndarray, uppe
              add_to is not None)
 
 
-def exchange_ends(comm, ends, periodic, scratch, key, gathered=None):
+#: the ways :func:`exchange_ends` can take
+EXCHANGE_METHODS = ("pair", "gathered", "dealt")
+
+
+def exchange_method(parts: int, periodic: bool) -> str:
+    """The way :func:`exchange_ends` takes by default on a communicator of ``parts`` ranks: "pair" for the
+    non-periodic lines of two blocks, "gathered" up to GATHERED_CHAIN_RANKS ranks, else "dealt"."""
+    if parts == 2 and not periodic:
+        return "pair"
+    return "gathered" if parts <= GATHERED_CHAIN_RANKS else "dealt"
+
+
+def exchange_ends(comm, ends, periodic, scratch, key, method=None):
     """The neighbouring values of every line of this rank's block, from its endpoint values.
 
     ends: contiguous (6,) + lanes, per line (y_f, y_l, g_f, g_l, h_f, h_l) of the module docstring (zeros on
-    a rank without active rows).  ``gathered`` (default: at most GATHERED_CHAIN_RANKS ranks in ``comm``):
-    every rank receives every block's ends (``Allgather``) and solves the 2P-unknown systems of all its
-    lines; otherwise the lines are dealt out in near-equal chunks over the ranks, each rank solves the
-    systems of its chunk (``Alltoallv`` there and back).  Both give the same digits (the same elimination of
-    each line).  Returns (below, above), each of shape lanes: x[first - 1] and x[last + 1] of every line
-    (views of scratch buffers under ``key``)."""
+    a rank without active rows).  ``method`` (default :func:`exchange_method`): "gathered", every rank
+    receives every block's ends (``Allgather``) and solves the 2P-unknown systems of all its lines;
+    "dealt", the lines are dealt out in near-equal chunks over the ranks, each rank solves the systems of its
+    chunk (``Alltoallv`` there and back); "pair" (two ranks, non-periodic lines), each rank receives the two
+    values per line of the other block's row next to it (``Sendrecv``) and evaluates the one unknown that
+    couples the blocks.  All three give the same digits (the same elimination of each line).  Returns
+    (below, above), each of shape lanes: x[first - 1] and x[last + 1] of every line (views of scratch buffers
+    under ``key``)."""
     from .parallel import split   # (start, count) of chunk c: the decomposition's own block split
 
     lanes = ends.shape[1:]
     count = int(np.prod(lanes))
     parts, me = comm.Get_size(), comm.Get_rank()
-    if gathered is None:
-        gathered = parts <= GATHERED_CHAIN_RANKS
-    if gathered:
+    method = exchange_method(parts, periodic) if method is None else method
+    if method not in EXCHANGE_METHODS or (method == "pair" and (parts != 2 or periodic)):
+        raise ValueError(f"exchange method {method!r} for {parts} ranks, periodic {periodic}")
+    if method == "pair":
+        flat = ends.reshape(6, count)
+        send = _buffer(scratch, ("pair send", key), (2, count))
+        received = _buffer(scratch, ("pair received", key), (2, count))
+        send[0], send[1] = (flat[1], flat[5]) if me == 0 else (flat[0], flat[2])
+        comm.Sendrecv([send, _double()], dest=1 - me, recvbuf=[received, _double()], source=1 - me)
+        lower_end, upper_end = (send, received) if me == 0 else (received, send)
+        neighbours = _buffer(scratch, ("neighbours", key), (2, count))
+        _pair_values(lower_end, upper_end, me == 1, neighbours)
+        return neighbours[0].reshape(lanes), neighbours[1].reshape(lanes)
+    if method == "gathered":
         every = _buffer(scratch, ("every block", key), (parts, 6, count))
         comm.Allgather([ends.reshape(6, count), _double()], [every, _double()])
         solved = _buffer(scratch, ("solved every block", key), (parts, 2, count))
@@ -301,6 +333,24 @@ def _coupling_tables(lower, diag, upper, first, last, couple_low, couple_high, f
 def _double():
     from mpi4py import MPI
     return MPI.DOUBLE
+
+
+@nb.njit(**_JIT)
+def _pair_values(lower_end, upper_end, upper, out):
+    """Two blocks of non-periodic lines: ``out[0]`` = x[first - 1] and ``out[1]`` = x[last + 1] of this rank's
+    block (the upper one where ``upper``) for every line, from the lower block's (y_l, h_l) = lower_end and
+    the upper block's (y_f, g_f) = upper_end: u_1 and v_0 of the module docstring, in the arithmetic of
+    :func:`_neighbour_values` (the same digits)."""
+    for m in range(out.shape[1]):
+        yl, hl = lower_end[0, m], lower_end[1, m]
+        yf, gf = upper_end[0, m], upper_end[1, m]
+        u = (yf + gf * yl) * (1.0 / (1.0 - gf * hl))
+        if upper:
+            out[0, m] = yl + hl * u
+            out[1, m] = 0.0
+        else:
+            out[0, m] = 0.0
+            out[1, m] = u
 
 
 @nb.njit(**_JIT)
