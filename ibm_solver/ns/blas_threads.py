@@ -5,7 +5,8 @@ Why: after each BLAS call OpenBLAS's worker threads busy-wait for a while.  A ti
 for small reductions and the Poisson solver's products (which it splits over its own Python threads,
 OpenBLAS at one thread each), so on a 2-core machine the spinning workers only take a core from the next
 numba kernel: the draft beetle step (601,593 cells) ran at 293-298 ns/cell/step with OpenBLAS free and 210
-with it at one thread (docs/performance.md, "The stages of a step").  :class:`SingleThreadedBLAS` holds OpenBLAS at one thread around a step.
+with it at one thread (docs/performance.md, "The stages of a step").  :class:`SingleThreadedBLAS` holds
+OpenBLAS at one thread around a step.
 """
 from __future__ import annotations
 
