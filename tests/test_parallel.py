@@ -10,7 +10,7 @@ import pytest
 
 from ibm_solver.errors import CaseError
 from ibm_solver.ns.grid import Axis, Grid
-from ibm_solver.ns.parallel import SerialDecomposition, choose_dims, local_axis, split
+from ibm_solver.ns.parallel import SerialDecomposition, _wrap, choose_dims, local_axis, split
 from ibm_solver.ns.tridiagonal import solve_along_axis
 
 HERE = Path(__file__).parent
@@ -52,6 +52,31 @@ def test_local_axis_halos_are_global_neighbours():
     assert loc.n == 5
     for name in ("faces", "centres", "cell_width", "face_spacing"):
         assert np.array_equal(getattr(loc, name), getattr(ax, name)[4:11])
+
+
+@pytest.mark.parametrize("shape", [(6, 7, 3), (5, 4, 9), (4, 3, 4)])
+def test_serial_periodic_wrap_fills_the_ghost_planes(shape):
+    """exchange_halos on a grid periodic in every axis: ghost 0 <- index n and ghost n + 1 <- index 1 along
+    each axis in turn (edges and corners included), the z planes by the numba pass, as numpy's copies do;
+    a non-contiguous or non-float64 array takes the copies."""
+    rng = np.random.default_rng(sum(shape))
+    grid = Grid(*(Axis(np.linspace(0.0, 1.0, n - 1), periodic=True) for n in shape))
+    a = rng.standard_normal(shape)
+    expected = a.copy()
+    for axis in range(3):
+        n = shape[axis] - 2
+        expected.swapaxes(0, axis)[0] = expected.swapaxes(0, axis)[n]
+        expected.swapaxes(0, axis)[n + 1] = expected.swapaxes(0, axis)[1]
+    SerialDecomposition(grid).exchange_halos(a)
+    assert np.array_equal(a, expected)
+    strided = np.zeros((shape[0], shape[1], 2 * shape[2]))[:, :, ::2]
+    strided[...] = rng.standard_normal(shape)
+    flags = rng.integers(0, 255, shape).astype(np.uint8)
+    for b in (strided, flags):
+        reference = b.copy()
+        reference[:, :, 0], reference[:, :, -1] = reference[:, :, -2], reference[:, :, 1]
+        _wrap(b, 2)
+        assert np.array_equal(b, reference)
 
 
 def test_serial_solve_tridiagonal_is_solve_along_axis():

@@ -92,6 +92,48 @@ def test_two_dimensional_grid(x_periodic):
     assert mean <= 1e-12
 
 
+@pytest.mark.parametrize("periodic", list(itertools.product([False, True], repeat=3)))
+@pytest.mark.parametrize("sizes, line_axis", [((23, 15), "x"), ((14, 22), "y")])
+def test_two_dimensional_grid_transforms_one_axis(periodic, sizes, line_axis):
+    """nz = 1: the serial solver transforms the cheaper of x and y and solves lines along the other (both
+    ways, every periodicity, z periodic or one Neumann cell), against the sparse solver with a
+    non-contiguous rhs."""
+    rng = np.random.default_rng(70 + sum(b << i for i, b in enumerate(periodic)) + sizes[0])
+    x, y = (random_axis(rng, n, p) for n, p in zip(sizes, periodic))
+    grid = Grid(x, y, Axis(np.array([0.0, 0.4]), periodic=periodic[2]))
+    solver = DirectPoissonSolver(SerialDecomposition(grid))
+    assert solver.line_axis == line_axis and set(solver.transforms) == {"xy".replace(line_axis, "")}
+    field = rng.standard_normal(grid.array_shape) + 0.3
+    rhs = field[1:-1, 1:-1, 1:-1]
+    out, reference = np.zeros(grid.array_shape), np.zeros(grid.array_shape)
+    solver.solve(rhs, out)
+    SparsePoissonSolver(SerialDecomposition(grid)).solve(np.array(rhs), reference)
+    assert np.max(np.abs(out - reference)) <= 1e-12 * np.max(np.abs(reference))
+    residual, mean = check_solution(grid, np.array(rhs), out[1:-1, 1:-1, 1:-1])
+    assert residual <= 1e-10 and mean <= 1e-12
+    halo = np.ones(grid.array_shape, dtype=bool)
+    halo[1:-1, 1:-1, 1:-1] = False
+    assert np.all(out[halo] == 0.0)
+
+
+def test_two_dimensional_mirrored_axis_counts_half():
+    """A mirror-symmetric x of 40 cells (cost 20) is transformed rather than a dense y of 22."""
+    from ibm_solver.commands.bench import tanh_nodes
+    rng = np.random.default_rng(9)
+    grid = Grid(Axis(np.array(tanh_nodes(40))), random_axis(rng, 22, False), Axis(np.array([0.0, 1.0]), True))
+    solver = DirectPoissonSolver(SerialDecomposition(grid))
+    assert solver.line_axis == "y" and solver.transforms == {"x": "mirror"}
+    assert DirectPoissonSolver(SerialDecomposition(grid), mirror=False).transforms == {"y": "dense"}
+    rhs = rng.standard_normal(grid.shape)
+    out, dense = np.zeros(grid.array_shape), np.zeros(grid.array_shape)
+    solver.solve(rhs, out)
+    DirectPoissonSolver(SerialDecomposition(grid), mirror=False).solve(rhs, dense)
+    # tanh cells of 0.014-0.087 beside y cells of up to 2: residuals of 3e-12 to 1.5e-11 for every solver here
+    assert np.max(np.abs(out - dense)) <= 1e-11 * np.max(np.abs(dense))
+    residual, mean = check_solution(grid, rhs, out[1:-1, 1:-1, 1:-1])
+    assert residual <= 1e-10 and mean <= 1e-12
+
+
 def test_manufactured_cosine_converges():
     """phi = cos(pi x / Lx) cos(2 pi y / Ly) on a Neumann/periodic box: second-order error."""
     errors = []
@@ -175,9 +217,10 @@ def test_lines_along_x_where_the_z_transform_is_cheaper(periodic):
 
 
 def test_line_axis_follows_the_transform_flops():
-    """x lines where the z transform costs fewer flops than the x one (a mirror-symmetric axis counts half)."""
+    """x lines where the z transform costs fewer flops than the x one (a mirror-symmetric axis counts half);
+    on a 2D grid the cheaper of x and y is transformed (y where they tie)."""
     from ibm_solver.commands.bench import tanh_nodes
-    from ibm_solver.ns.poisson import x_lines_cheaper
+    from ibm_solver.ns.poisson import planar_line_axis, x_lines_cheaper
     from ibm_solver.ns.grid import stretched_nodes
     rng = np.random.default_rng(5)
     mirrored = Axis(np.array(tanh_nodes(180)))            # cost 90
@@ -187,5 +230,10 @@ def test_line_axis_follows_the_transform_flops():
     assert x_lines_cheaper(Grid(mirrored, random_axis(rng, 9, False), random_axis(rng, 91, False)), mirror=False)
     assert not x_lines_cheaper(Grid(random_axis(rng, 30, False), random_axis(rng, 9, False),
                                     random_axis(rng, 1, False)))   # 2D
+    flat = Axis(np.array([0.0, 1.0]), periodic=True)
+    assert planar_line_axis(Grid(random_axis(rng, 30, False), random_axis(rng, 30, False), flat)) == "x"
+    assert planar_line_axis(Grid(random_axis(rng, 30, False), random_axis(rng, 31, False), flat)) == "y"
+    assert planar_line_axis(Grid(mirrored, random_axis(rng, 91, False), flat)) == "y"
+    assert planar_line_axis(Grid(mirrored, random_axis(rng, 91, False), flat), mirror=False) == "x"
     beetle_x = Axis(stretched_nodes((-25.0, 25.0), (-3.75, 3.75), 0.06, 1.15))   # coarse beetle: 181, mirror
     assert not x_lines_cheaper(Grid(beetle_x, random_axis(rng, 88, False), random_axis(rng, 109, False)))

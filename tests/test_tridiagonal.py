@@ -202,12 +202,14 @@ def _sweep_box(solution, ranges):
 
 @pytest.mark.parametrize("periodic", [False, True])
 @pytest.mark.parametrize("n", [1, 2, 3, 14])
-def test_shifted_lines_match_the_reference(periodic, n):
+@pytest.mark.parametrize("na, nb", [(5, 37), (1, 37)])
+def test_shifted_lines_match_the_reference(periodic, n, na, nb):
     """Lines along the last axis of a (na, nb, n) array, diagonal shifted by lam_a[p] + lam_b[q]
-    (the Poisson solver's z lines); several tiles and chunks, a partial last tile."""
+    (the Poisson solver's z lines, and with na = 1 its 2D y lines); several tiles and chunks, a partial
+    last tile, the chunks' runs of (p, tile) pairs crossing from one p to the next or within one p."""
     from ibm_solver.ns.tridiagonal import solve_shifted_lines
-    rng = np.random.default_rng(20 + n + 100 * periodic)
-    na, nb, tile = 5, 37, 16
+    rng = np.random.default_rng(20 + n + 100 * periodic + na)
+    tile = 16
     lower, diag, upper = _coefficients(rng, n)
     lam_a, lam_b = rng.uniform(-0.3, 0.3, na), rng.uniform(-0.3, 0.3, nb)
     c = rng.standard_normal((na, nb, n))
@@ -244,12 +246,14 @@ def test_shifted_lines_match_the_reference(periodic, n):
 
 @pytest.mark.parametrize("periodic", [False, True])
 @pytest.mark.parametrize("n", [2, 3, 14])
-def test_shifted_lines_along_the_first_axis_match_the_reference(periodic, n):
+@pytest.mark.parametrize("na, nb", [(7, 9), (1, 70), (2, 45)])
+def test_shifted_lines_along_the_first_axis_match_the_reference(periodic, n, na, nb):
     """Lines along the first axis of an (n, na, nb) array, diagonal shifted by lam_a[j] + lam_b[k] (the
-    Poisson solver's x lines); more j than chunks."""
-    from ibm_solver.ns.tridiagonal import shifted_axis0_scratch, solve_shifted_lines_axis0
-    rng = np.random.default_rng(40 + n + 100 * periodic)
-    na, nb = 7, 9
+    Poisson solver's x lines, and with na = 1 its 2D x lines); more j than chunks, or fewer j than
+    threads and the lanes in blocks (``lane_blocks``)."""
+    from ibm_solver.ns.tridiagonal import lane_blocks, shifted_axis0_scratch, solve_shifted_lines_axis0
+    rng = np.random.default_rng(40 + n + 100 * periodic + na)
+    assert (lane_blocks(na, nb) > 1) == (nb >= 32)   # blocks of at least 16 lanes, fewer j than threads
     lower, diag, upper = _coefficients(rng, n)
     lam_a, lam_b = rng.uniform(-0.3, 0.3, na), rng.uniform(-0.3, 0.3, nb)
     c = rng.standard_normal((n, na, nb))

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import logging
 
+import numba
 import numpy as np
 
 from ..errors import CaseError
@@ -103,7 +104,12 @@ class SerialDecomposition:
 
 
 def _wrap(a: np.ndarray, axis: int) -> None:
-    """Periodic ghost fill along one axis of a halo-layout array."""
+    """Periodic ghost fill along one axis of a halo-layout array: ghost 0 <- index n, ghost n+1 <- index 1.
+    Along the contiguous last axis of a C-contiguous float64 array the two ghost planes are filled in one
+    numba pass over the rows (:func:`_wrap_last`); otherwise by numpy plane copies."""
+    if axis == 2 and a.dtype == np.float64 and a.flags.c_contiguous:
+        _wrap_last(a)
+        return
     n = a.shape[axis] - 2
     src = [slice(None)] * 3
     dst = [slice(None)] * 3
@@ -111,6 +117,16 @@ def _wrap(a: np.ndarray, axis: int) -> None:
     a[tuple(dst)] = a[tuple(src)]
     dst[axis], src[axis] = n + 1, 1
     a[tuple(dst)] = a[tuple(src)]
+
+
+@numba.njit(parallel=True, cache=True)
+def _wrap_last(a):
+    """a[:, :, 0] = a[:, :, n] and a[:, :, n + 1] = a[:, :, 1] (n = a.shape[2] - 2), row by row."""
+    n = a.shape[2] - 2
+    for i in numba.prange(a.shape[0]):
+        for j in range(a.shape[1]):
+            a[i, j, 0] = a[i, j, n]
+            a[i, j, n + 1] = a[i, j, 1]
 
 
 # ============================================================================ MPI pencils

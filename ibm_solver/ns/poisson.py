@@ -126,7 +126,8 @@ class DenseProducts:
 
 
 class DirectPoissonSolver:
-    """Exact solver by matrix diagonalization of two axes and tridiagonal solves along the third.
+    """Exact solver by matrix diagonalization of two axes (one on a serial 2D grid) and tridiagonal solves
+    along the third.
 
     Precomputes at construction: the transforms of the two transformed axes
     (:func:`~ibm_solver.ns.eigen_transform.axis_transform`: even and odd blocks on a mirror-symmetric axis
@@ -141,6 +142,8 @@ class DirectPoissonSolver:
 
     * Serial: lines along x (y and z transformed) where the z transform costs fewer flops than the x
       transform (:func:`x_lines_cheaper`), else along z (x and y transformed).
+    * Serial on a 2D grid (nz = 1): one of x and y transformed, the cheaper, lines along the other
+      (:func:`planar_line_axis`).
     * Distributed with z whole in the home block (``dims[1] == 1``): x and z transformed in the home block,
       lines along y split over the ranks (partition method, no transposes).
     * Distributed otherwise: the x transform in the home x-pencil, the y transform in y-pencils, the z
@@ -154,8 +157,13 @@ class DirectPoissonSolver:
         self.distributed = decomposition.size > 1
         nx, ny, nz = grid.shape
         self.split_lines = self.distributed and decomposition.dims[1] == 1
+        #: a serial 2D grid: one axis transformed (:meth:`_init_planar`)
+        self.planar = not self.distributed and nz == 1
         if self.split_lines:
             self._init_split_lines(mirror)
+            return
+        if self.planar:
+            self._init_planar(mirror)
             return
         if not self.distributed and x_lines_cheaper(grid, mirror):
             self._init_x_lines(mirror)
@@ -204,13 +212,17 @@ class DirectPoissonSolver:
                                                                      self.z_diag, self.z_upper, _TILE)
         self._set_mean_weights(2)
 
-    def _set_mean_weights(self, line_axis: int):
+    def _set_mean_weights(self, line_axis: int, untransformed: int | None = None):
         """Weights of the volume-weighted mean of the rhs from the transformed null line along ``line_axis``:
-        sum(dV rhs) = sqrt(La Lb) sum_i dc_i hat00_i over the line, La and Lb the transformed axes' lengths."""
+        sum(dV rhs) = sqrt(La Lb) sum_i dc_i hat00_i over the line, La and Lb the transformed axes' lengths
+        (an ``untransformed`` axis of one cell, the planar solve's z, counts with Lz instead of sqrt Lz)."""
         axis = self.grid.axes[line_axis]
         self._null_widths = np.ascontiguousarray(axis.cell_width[1:axis.n + 1])
         lengths = [a.length for a in self.grid.axes]
-        self._mean_scale = math.sqrt(math.prod(lengths) / lengths[line_axis]) / math.prod(lengths)
+        scale = math.sqrt(math.prod(lengths) / lengths[line_axis])
+        if untransformed is not None:
+            scale *= math.sqrt(lengths[untransformed])
+        self._mean_scale = scale / math.prod(lengths)
 
     def _log_mean(self, null_line, rhs):
         if logger.isEnabledFor(logging.DEBUG):
@@ -252,6 +264,66 @@ class DirectPoissonSolver:
             np.matmul(self.x_pseudo_inverse, self._null_line, out=c[:, 0, 0])
             mm.right(self.transform_z, True, c.reshape(-1, nz), b.reshape(-1, nz))
             mm.stacked(self.transform_y, True, b, out[1:-1, 1:-1, 1:-1])
+
+    def _init_planar(self, mirror):
+        """Serial set-up on a 2D grid (one cell in z, whose mode has zero shift): one of x and y transformed,
+        the cheaper (:func:`planar_line_axis`), tridiagonal lines along the other.  The (nx, ny) arrays are
+        solved as (nx, 1, ny) with lines along x, or (1, nx, ny) with lines along y, so that the lines'
+        lanes or tiles run over the contiguous y and the transform is one product of the whole plane."""
+        grid = self.grid
+        nx, ny, _ = grid.shape
+        self.shape = grid.shape
+        self.line_axis = planar_line_axis(grid, mirror)
+        lines, transformed = (grid.x, grid.y) if self.line_axis == "x" else (grid.y, grid.x)
+        name = "y" if self.line_axis == "x" else "x"
+        self.transform_planar = axis_transform(transformed, mirror)
+        self.transforms = {name: self.transform_planar.kind}
+        logger.info("Poisson solver: %s transform %s, tridiagonal lines along %s (2D); %s", name,
+                    self.transform_planar.kind, self.line_axis, _kernels_note())
+        self._planar_rows = axis_operator(lines)
+        self._planar_periodic = lines.periodic
+        self._planar_pseudo_inverse = axis_pseudo_inverse(lines)
+        self._z_mode = np.zeros(1)
+        self._b, self._c = np.empty((nx, ny)), np.empty((nx, ny))
+        self._null_line = np.empty(lines.n)
+        self.products = DenseProducts(nb.get_num_threads())
+        chunks = nb.get_num_threads()
+        if self.line_axis == "x":
+            self._planar_view = (nx, 1, ny)
+            self._x_scratch = shifted_axis0_scratch(self._planar_view, chunks if lines.periodic else 1)
+            self._planar_pivots = None if lines.periodic else shifted_pivots_axis0(
+                self._z_mode, self.transform_planar.lam, *self._planar_rows)
+            self._set_mean_weights(0, 2)
+        else:
+            self._planar_view = (1, nx, ny)
+            self._tiles = np.empty((max(1, min(-(-nx // _TILE), 4 * chunks)), (3 * ny + 1) * _TILE))
+            self._planar_pivots = None if lines.periodic else shifted_pivots(
+                self._z_mode, self.transform_planar.lam, *self._planar_rows, _TILE)
+            self._set_mean_weights(1, 2)
+
+    def _solve_planar(self, rhs, out):
+        nx, ny, _ = self.shape
+        b, c = self._b, self._c
+        source = _contiguous(rhs, c.reshape(self.shape)).reshape(nx, ny)
+        lam, view = self.transform_planar.lam, b.reshape(self._planar_view)
+        with self.products as mm:
+            if self.line_axis == "x":
+                mm.right(self.transform_planar, False, source, b)
+                np.copyto(self._null_line, b[:, 0])
+                self._log_mean(self._null_line, rhs)
+                solve_shifted_lines_axis0(view, self._z_mode, lam, *self._planar_rows, self._planar_periodic,
+                                          self._x_scratch, self._planar_pivots)
+                np.matmul(self._planar_pseudo_inverse, self._null_line, out=b[:, 0])
+                mm.right(self.transform_planar, True, b, c)
+            else:
+                mm.left(self.transform_planar, False, source, b)
+                np.copyto(self._null_line, b[0])
+                self._log_mean(self._null_line, rhs)
+                solve_shifted_lines(view, self._z_mode, lam, *self._planar_rows, self._planar_periodic,
+                                    self._tiles, _TILE, self._planar_pivots)
+                np.matmul(self._planar_pseudo_inverse, self._null_line, out=b[0])
+                mm.left(self.transform_planar, True, b, c)
+        np.copyto(out[1:-1, 1:-1, 1], c)
 
     def _init_split_lines(self, mirror):
         """Set-up of the distributed solve without transposes (z whole in the home block): x and z
@@ -330,6 +402,9 @@ class DirectPoissonSolver:
         if self.split_lines:
             self._solve_split_lines(rhs, out)
             return
+        if self.planar:
+            self._solve_planar(rhs, out)
+            return
         if self.line_axis == "x":
             self._solve_x_lines(rhs, out)
             return
@@ -373,10 +448,16 @@ def transform_cost(axis, mirror: bool) -> float:
     return axis.n / 2 if mirror and is_mirror_symmetric(axis) else float(axis.n)
 
 
+def planar_line_axis(grid: Grid, mirror: bool = True) -> str:
+    """The line axis of the serial solve on a 2D grid, "x" or "y": the other axis, the one whose transform
+    costs fewer flops (:func:`transform_cost`; y where they tie), is transformed."""
+    return "x" if transform_cost(grid.y, mirror) <= transform_cost(grid.x, mirror) else "y"
+
+
 def x_lines_cheaper(grid: Grid, mirror: bool = True) -> bool:
     """Whether the serial solve takes its tridiagonal lines along x (y and z transformed) rather than along z
     (x and y transformed): where the z transform costs fewer flops than the x transform would (3D grids
-    only: a 2D grid keeps the x and y transforms)."""
+    only: a serial 2D grid transforms one axis, :func:`planar_line_axis`)."""
     return grid.z.n > 1 and transform_cost(grid.z, mirror) < transform_cost(grid.x, mirror)
 
 

@@ -179,8 +179,8 @@ def solve_shifted_lines(c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarray, low
 
     k = 0..n-1 (periodic: wrapping, as in :func:`solve_along_axis`).  lower/diag/upper: float64
     length n; lam_a (na,), lam_b (nb,): the per-line diagonal shifts.  ``tiles``: float64 scratch of
-    shape (chunks, (3 n + 1) tile), one row per parallel chunk of p (values, elimination factors,
-    periodic correction, shifts of ``tile`` lines).  ``pivots``: optional :func:`shifted_pivots` of the
+    shape (chunks, (3 n + 1) tile), one row per parallel chunk of the (p, tile) pairs (values,
+    elimination factors, periodic correction, shifts of ``tile`` lines).  ``pivots``: optional :func:`shifted_pivots` of the
     same lines and ``tile`` (non-periodic lines only): the elimination then reads them instead of
     computing its factors, with the same digits.  A singular line (zero shift and singular rows) gives
     non-finite values; the caller replaces it."""
@@ -222,18 +222,28 @@ def solve_shifted_lines_axis0(c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarra
         lower[i] x[i-1] + (diag[i] + lam_a[j] + lam_b[k]) x[i] + upper[i] x[i+1] = c[i, j, k],
 
     i = 0..n-1 (periodic: wrapping, as in :func:`solve_along_axis`).  The lanes k of one j run together
-    (rows contiguous), each with its own factors; the chunks of ``scratch`` (:func:`shifted_axis0_scratch`)
-    take j = chunk, chunk + chunks, ...  ``pivots``: optional :func:`shifted_pivots_axis0` of the same
+    (rows contiguous), in :func:`lane_blocks` blocks, each lane with its own factors; chunk t of ``scratch``
+    (:func:`shifted_axis0_scratch`) takes the t-th consecutive run of the (j, block) pairs.  ``pivots``: optional :func:`shifted_pivots_axis0` of the same
     lines (non-periodic only), read instead of computing the factors, with the same digits.  A singular
     line (zero shift and singular rows) gives non-finite values; the caller replaces it."""
     n, na, nbl = c.shape
     line, lam_a, lam_b = _shifted_line(c, n, na, nbl, lam_a, lam_b, lower, diag, upper, periodic)
     _check_scratch(scratch, (2 * n + 1) * nbl, "scratch")
+    blocks = lane_blocks(na, nbl)
     if pivots is None:
-        _shifted_lines_axis0(c, lam_a, lam_b, line, scratch)
+        _shifted_lines_axis0(c, lam_a, lam_b, line, scratch, blocks)
         return
     _check_pivots(pivots, c.shape, periodic)
-    _pivoted_lines_axis0(c, line, pivots)
+    _pivoted_lines_axis0(c, line, pivots, blocks)
+
+
+def lane_blocks(na: int, nbl: int) -> int:
+    """Blocks of lanes per j in :func:`solve_shifted_lines_axis0` on an (n, na, nb) array: 1 where the na
+    values of j give every numba thread work, else enough blocks of at least 16 lanes for 4 per thread."""
+    wanted = 4 * nb.get_num_threads()
+    if na >= wanted:
+        return 1
+    return max(1, min(nbl // 16, -(-wanted // na)))
 
 
 def shifted_pivots_axis0(lam_a: np.ndarray, lam_b: np.ndarray, lower: np.ndarray, diag: np.ndarray,
@@ -941,10 +951,11 @@ def _single_unknown(r, offset, na, sa, nb_, sb, coefficient, mask, has_mask):
 
 @nb.njit(parallel=True, **_JIT)
 def _shifted_lines(y, nbl, lam_a, lam_b, line, tiles, tile):
-    """:func:`solve_shifted_lines` on y = c reshaped to (na nb, 1, n); chunk t of tiles takes
-    p = t, t + chunks, ..."""
+    """:func:`solve_shifted_lines` on y = c reshaped to (na nb, 1, n); chunk c of tiles takes the c-th of
+    ``chunks`` consecutive runs of the (p, tile) pairs in p-major order (:func:`_chunk_run`)."""
     chunks = tiles.shape[0]
     na, n = y.shape[0] // nbl, y.shape[2]
+    per_p = -(-nbl // tile)
     span = tile * n
     periodic, lower, diag, upper = line[3], line[4], line[5], line[6]
     for chunk in nb.prange(chunks):
@@ -952,23 +963,39 @@ def _shifted_lines(y, nbl, lam_a, lam_b, line, tiles, tile):
         cp = tiles[chunk, span:2 * span].reshape((n, 1, tile))
         q = tiles[chunk, 2 * span:3 * span].reshape((n, 1, tile))
         shift = tiles[chunk, 3 * span:3 * span + tile].reshape((1, 1, tile))
-        for p in range(chunk, na, chunks):
-            for q0 in range(0, nbl, tile):
-                count = min(tile, nbl - q0)
+        first, end = _chunk_run(chunk, chunks, na * per_p)
+        for pair in range(first, end):
+            p = pair // per_p
+            q0 = (pair - p * per_p) * tile
+            count = min(tile, nbl - q0)
+            for b in range(count):
+                shift[0, 0, b] = lam_a[p] + lam_b[q0 + b]
+            _gather(y, p * nbl + q0, count, 0, n - 1, values)
+            if periodic and n == 1:
                 for b in range(count):
-                    shift[0, 0, b] = lam_a[p] + lam_b[q0 + b]
-                _gather(y, p * nbl + q0, count, 0, n - 1, values)
-                if periodic and n == 1:
-                    for b in range(count):
-                        values[0, 0, b] /= lower[0] + diag[0] + upper[0] + shift[0, 0, b]
-                else:
-                    _own_lines(values, 0, True, shift, cp, q, 0, count - 1, line, values, False)
-                _scatter(values, count, 0, n - 1, y, p * nbl + q0, False)
+                    values[0, 0, b] /= lower[0] + diag[0] + upper[0] + shift[0, 0, b]
+            else:
+                _own_lines(values, 0, True, shift, cp, q, 0, count - 1, line, values, False)
+            _scatter(values, count, 0, n - 1, y, p * nbl + q0, False)
+
+
+@nb.njit(inline="always", **_JIT)
+def _chunk_run(chunk, chunks, total):
+    """[first, end) of the chunk-th of ``chunks`` near-equal consecutive runs of ``total`` work items."""
+    return chunk * total // chunks, (chunk + 1) * total // chunks
+
+
+@nb.njit(inline="always", **_JIT)
+def _lane_block(block, blocks, nbl):
+    """(b0, b1), the first and last lane of block ``block`` of ``blocks`` near-equal blocks of nb lanes."""
+    return block * nbl // blocks, (block + 1) * nbl // blocks - 1
 
 
 @nb.njit(parallel=True, **_JIT)
-def _shifted_lines_axis0(c, lam_a, lam_b, line, scratch):
-    """:func:`solve_shifted_lines_axis0`: per j, the nb lanes of c[:, j, :] with their own factors."""
+def _shifted_lines_axis0(c, lam_a, lam_b, line, scratch, blocks):
+    """:func:`solve_shifted_lines_axis0`: per j and block of ``blocks`` lane blocks (:func:`_lane_block`),
+    the lanes of c[:, j, :] with their own factors; chunk t of ``scratch`` takes the t-th consecutive run
+    of the (j, block) pairs."""
     n, na, nbl = c.shape
     chunks = scratch.shape[0]
     span = n * nbl
@@ -976,10 +1003,13 @@ def _shifted_lines_axis0(c, lam_a, lam_b, line, scratch):
         cp = scratch[chunk, 0:span].reshape((n, 1, nbl))
         q = scratch[chunk, span:2 * span].reshape((n, 1, nbl))
         shift = scratch[chunk, 2 * span:2 * span + nbl].reshape((1, 1, nbl))
-        for j in range(chunk, na, chunks):
-            for k in range(nbl):
+        first, end = _chunk_run(chunk, chunks, na * blocks)
+        for pair in range(first, end):
+            j = pair // blocks
+            b0, b1 = _lane_block(pair - j * blocks, blocks, nbl)
+            for k in range(b0, b1 + 1):
                 shift[0, 0, k] = lam_a[j] + lam_b[k]
-            _own_lines(c, j, True, shift, cp, q, 0, nbl - 1, line, c, False)
+            _own_lines(c, j, True, shift, cp, q, b0, b1, line, c, False)
 
 
 @nb.njit(parallel=True, **_JIT)
@@ -994,11 +1024,14 @@ def _axis0_pivots(inv, lam_a, lam_b, line):
 
 
 @nb.njit(parallel=True, **_JIT)
-def _pivoted_lines_axis0(c, line, inv):
-    """:func:`solve_shifted_lines_axis0` with pivots: per j, the nb lanes of c[:, j, :]."""
+def _pivoted_lines_axis0(c, line, inv, blocks):
+    """:func:`solve_shifted_lines_axis0` with pivots: per j and block of ``blocks`` lane blocks
+    (:func:`_lane_block`), the lanes of c[:, j, :]."""
     n, na, nbl = c.shape
-    for j in nb.prange(na):
-        _pivoted_lines(c, j, inv[:, j:j + 1, :], 0, nbl - 1, line)
+    for pair in nb.prange(na * blocks):
+        j = pair // blocks
+        b0, b1 = _lane_block(pair - j * blocks, blocks, nbl)
+        _pivoted_lines(c, j, inv[:, j:j + 1, :], b0, b1, line)
 
 
 @nb.njit(parallel=True, **_JIT)
@@ -1018,15 +1051,19 @@ def _tile_pivots(pivots, lam_a, lam_b, line):
 @nb.njit(parallel=True, **_JIT)
 def _pivoted_tiles(y, nbl, line, pivots, tiles, tile):
     """:func:`solve_shifted_lines` with pivots, on y = c reshaped to (na nb, 1, n): tiles of lines
-    transposed into chunk t of ``tiles`` (p = t, t + chunks, ...), solved with their tile of pivots."""
+    transposed into chunk c of ``tiles``, which takes the c-th consecutive run of the (p, tile) pairs
+    (:func:`_chunk_run`), each solved with its tile of pivots."""
     chunks = tiles.shape[0]
     na, n = y.shape[0] // nbl, y.shape[2]
+    per_p = pivots.shape[1]
     for chunk in nb.prange(chunks):
         values = tiles[chunk, 0:tile * n].reshape((n, 1, tile))
-        for p in range(chunk, na, chunks):
-            for t in range(pivots.shape[1]):
-                q0 = t * tile
-                count = min(tile, nbl - q0)
-                _gather(y, p * nbl + q0, count, 0, n - 1, values)
-                _pivoted_lines(values, 0, pivots[p, t].reshape((n, 1, tile)), 0, count - 1, line)
-                _scatter(values, count, 0, n - 1, y, p * nbl + q0, False)
+        first, end = _chunk_run(chunk, chunks, na * per_p)
+        for pair in range(first, end):
+            p = pair // per_p
+            t = pair - p * per_p
+            q0 = t * tile
+            count = min(tile, nbl - q0)
+            _gather(y, p * nbl + q0, count, 0, n - 1, values)
+            _pivoted_lines(values, 0, pivots[p, t].reshape((n, 1, tile)), 0, count - 1, line)
+            _scatter(values, count, 0, n - 1, y, p * nbl + q0, False)
