@@ -14,7 +14,8 @@ return the solution with zero volume-weighted mean.
   solved in tiles of lines (:mod:`ibm_solver.ns.tridiagonal`, or split over ranks:
   :mod:`ibm_solver.ns.partitioned`).  The one singular line (both modes constant) is solved with the
   precomputed pseudo-inverse of the line axis's operator, which also removes the mean and fixes the
-  constant.  Which axis carries the lines: see the class.
+  constant.  Which axis carries the lines: see the class; a serial 2D grid (one cell in z) transforms one
+  axis only.
 * :class:`SparsePoissonSolver`: assembled with scipy.sparse, one row pinned, factorized once by
   SuperLU.  The reference and test oracle.
 
