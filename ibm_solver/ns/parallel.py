@@ -274,28 +274,32 @@ class MPIDecomposition:
 
     def exchange_halos(self, *arrays: np.ndarray) -> None:
         """Fill ghost layers from the neighbours (periodic wrap included), axis by axis 0, 1, 2 over
-        whole planes, so edges and corners match the serial wrap."""
+        whole planes, so edges and corners match the serial wrap.  Along a split axis every array's two
+        ghost planes are received and its two edge planes sent at once (non-blocking, one wait per axis)."""
         shape = tuple(n + 2 for n in self.local_shape)
         for a in arrays:
             if a.shape != shape or a.dtype != np.float64 or not a.flags.c_contiguous:
                 raise ValueError(f"halo exchange needs C-contiguous float64 arrays of shape {shape}")
             if self.periodic[0]:
                 _wrap(a, 0)
-            for axis, comm in ((1, self.row_comm), (2, self.col_comm)):
-                parts, me = comm.Get_size(), comm.Get_rank()
-                if parts == 1:
-                    if self.periodic[axis]:
+        for axis, comm in ((1, self.row_comm), (2, self.col_comm)):
+            parts, me = comm.Get_size(), comm.Get_rank()
+            if parts == 1:
+                if self.periodic[axis]:
+                    for a in arrays:
                         _wrap(a, axis)
-                    continue
-                null = self._mpi.PROC_NULL
-                up = (me + 1) % parts if (me + 1 < parts or self.periodic[axis]) else null
-                down = (me - 1) % parts if (me > 0 or self.periodic[axis]) else null
-                n = self.local_shape[axis]
-                t = self._halo_types
-                comm.Sendrecv([a, 1, t[axis, n]], dest=up, sendtag=axis,
-                              recvbuf=[a, 1, t[axis, 0]], source=down, recvtag=axis)
-                comm.Sendrecv([a, 1, t[axis, 1]], dest=down, sendtag=10 + axis,
-                              recvbuf=[a, 1, t[axis, n + 1]], source=up, recvtag=10 + axis)
+                continue
+            null = self._mpi.PROC_NULL
+            up = (me + 1) % parts if (me + 1 < parts or self.periodic[axis]) else null
+            down = (me - 1) % parts if (me > 0 or self.periodic[axis]) else null
+            n = self.local_shape[axis]
+            t = self._halo_types
+            # tag 2k: array k's plane n going up into ghost 0 above; 2k + 1: its plane 1 going down
+            requests = [comm.Irecv([a, 1, t[axis, 0]], source=down, tag=2 * k) for k, a in enumerate(arrays)]
+            requests += [comm.Irecv([a, 1, t[axis, n + 1]], source=up, tag=2 * k + 1) for k, a in enumerate(arrays)]
+            requests += [comm.Isend([a, 1, t[axis, n]], dest=up, tag=2 * k) for k, a in enumerate(arrays)]
+            requests += [comm.Isend([a, 1, t[axis, 1]], dest=down, tag=2 * k + 1) for k, a in enumerate(arrays)]
+            self._mpi.Request.Waitall(requests)
 
     # ------------------------------------------------------------------ transposes
     def _transpose_types(self, src: int, dst: int, halo: bool, dtype):

@@ -180,10 +180,10 @@ def solve_shifted_lines(c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarray, low
     k = 0..n-1 (periodic: wrapping, as in :func:`solve_along_axis`).  lower/diag/upper: float64
     length n; lam_a (na,), lam_b (nb,): the per-line diagonal shifts.  ``tiles``: float64 scratch of
     shape (chunks, (3 n + 1) tile), one row per parallel chunk of the (p, tile) pairs (values,
-    elimination factors, periodic correction, shifts of ``tile`` lines).  ``pivots``: optional :func:`shifted_pivots` of the
-    same lines and ``tile`` (non-periodic lines only): the elimination then reads them instead of
-    computing its factors, with the same digits.  A singular line (zero shift and singular rows) gives
-    non-finite values; the caller replaces it."""
+    elimination factors, periodic correction, shifts of ``tile`` lines).  ``pivots``: optional
+    :func:`shifted_pivots` of the same lines and ``tile`` (non-periodic lines only): the elimination then
+    reads them instead of computing its factors, with the same digits.  A singular line (zero shift and
+    singular rows) gives non-finite values; the caller replaces it."""
     na, nbl, n = c.shape
     line, lam_a, lam_b = _shifted_line(c, n, na, nbl, lam_a, lam_b, lower, diag, upper, periodic)
     _check_scratch(tiles, (3 * n + 1) * tile, "tiles")
@@ -223,9 +223,10 @@ def solve_shifted_lines_axis0(c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarra
 
     i = 0..n-1 (periodic: wrapping, as in :func:`solve_along_axis`).  The lanes k of one j run together
     (rows contiguous), in :func:`lane_blocks` blocks, each lane with its own factors; chunk t of ``scratch``
-    (:func:`shifted_axis0_scratch`) takes the t-th consecutive run of the (j, block) pairs.  ``pivots``: optional :func:`shifted_pivots_axis0` of the same
-    lines (non-periodic only), read instead of computing the factors, with the same digits.  A singular
-    line (zero shift and singular rows) gives non-finite values; the caller replaces it."""
+    (:func:`shifted_axis0_scratch`) takes the t-th consecutive run of the (j, block) pairs.  ``pivots``:
+    optional :func:`shifted_pivots_axis0` of the same lines (non-periodic only), read instead of computing
+    the factors, with the same digits.  A singular line (zero shift and singular rows) gives non-finite
+    values; the caller replaces it."""
     n, na, nbl = c.shape
     line, lam_a, lam_b = _shifted_line(c, n, na, nbl, lam_a, lam_b, lower, diag, upper, periodic)
     _check_scratch(scratch, (2 * n + 1) * nbl, "scratch")
