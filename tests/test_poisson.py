@@ -92,6 +92,20 @@ def test_two_dimensional_grid(x_periodic):
     assert mean <= 1e-12
 
 
+def solve_a_view_against_sparse(solver, grid, rng):
+    """``solver`` on a non-contiguous rhs (a view into a halo array, nonzero mean): equal to the sparse solver
+    to 1e-12 relative, with a stencil residual of at most 1e-10 and zero mean; returns the halo array solved."""
+    field = rng.standard_normal(grid.array_shape) + 0.3
+    rhs = field[1:-1, 1:-1, 1:-1]
+    out, reference = np.zeros(grid.array_shape), np.zeros(grid.array_shape)
+    solver.solve(rhs, out)
+    SparsePoissonSolver(SerialDecomposition(grid)).solve(np.array(rhs), reference)
+    assert np.max(np.abs(out - reference)) <= 1e-12 * np.max(np.abs(reference))
+    residual, mean = check_solution(grid, np.array(rhs), out[1:-1, 1:-1, 1:-1])
+    assert residual <= 1e-10 and mean <= 1e-12
+    return out
+
+
 @pytest.mark.parametrize("periodic", list(itertools.product([False, True], repeat=3)))
 @pytest.mark.parametrize("sizes, line_axis", [((23, 15), "x"), ((14, 22), "y")])
 def test_two_dimensional_grid_transforms_one_axis(periodic, sizes, line_axis):
@@ -103,14 +117,7 @@ def test_two_dimensional_grid_transforms_one_axis(periodic, sizes, line_axis):
     grid = Grid(x, y, Axis(np.array([0.0, 0.4]), periodic=periodic[2]))
     solver = DirectPoissonSolver(SerialDecomposition(grid))
     assert solver.line_axis == line_axis and set(solver.transforms) == {"xy".replace(line_axis, "")}
-    field = rng.standard_normal(grid.array_shape) + 0.3
-    rhs = field[1:-1, 1:-1, 1:-1]
-    out, reference = np.zeros(grid.array_shape), np.zeros(grid.array_shape)
-    solver.solve(rhs, out)
-    SparsePoissonSolver(SerialDecomposition(grid)).solve(np.array(rhs), reference)
-    assert np.max(np.abs(out - reference)) <= 1e-12 * np.max(np.abs(reference))
-    residual, mean = check_solution(grid, np.array(rhs), out[1:-1, 1:-1, 1:-1])
-    assert residual <= 1e-10 and mean <= 1e-12
+    out = solve_a_view_against_sparse(solver, grid, rng)
     halo = np.ones(grid.array_shape, dtype=bool)
     halo[1:-1, 1:-1, 1:-1] = False
     assert np.all(out[halo] == 0.0)
@@ -206,14 +213,7 @@ def test_lines_along_x_where_the_z_transform_is_cheaper(periodic):
     grid = Grid(*(random_axis(rng, n, p) for n, p in zip((12, 7, 5), periodic)))
     solver = DirectPoissonSolver(SerialDecomposition(grid))
     assert solver.line_axis == "x" and set(solver.transforms) == {"y", "z"}
-    field = rng.standard_normal(grid.array_shape) + 0.3
-    rhs = field[1:-1, 1:-1, 1:-1]
-    out, reference = np.zeros(grid.array_shape), np.zeros(grid.array_shape)
-    solver.solve(rhs, out)
-    SparsePoissonSolver(SerialDecomposition(grid)).solve(np.array(rhs), reference)
-    assert np.max(np.abs(out - reference)) <= 1e-12 * np.max(np.abs(reference))
-    residual, mean = check_solution(grid, np.array(rhs), out[1:-1, 1:-1, 1:-1])
-    assert residual <= 1e-10 and mean <= 1e-12
+    solve_a_view_against_sparse(solver, grid, rng)
 
 
 def test_line_axis_follows_the_transform_flops():
