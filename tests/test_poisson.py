@@ -108,7 +108,7 @@ def solve_a_view_against_sparse(solver, grid, rng):
 
 @pytest.mark.parametrize("periodic", list(itertools.product([False, True], repeat=3)))
 @pytest.mark.parametrize("sizes, line_axis", [((23, 15), "x"), ((14, 22), "y")])
-def test_two_dimensional_grid_transforms_one_axis(periodic, sizes, line_axis):
+def test_two_dimensional_grid_transforms_one_axis(periodic, sizes, line_axis, caplog):
     """nz = 1: the serial solver transforms the cheaper of x and y and solves lines along the other (both
     ways, every periodicity, z periodic or one Neumann cell), against the sparse solver with a
     non-contiguous rhs."""
@@ -121,6 +121,13 @@ def test_two_dimensional_grid_transforms_one_axis(periodic, sizes, line_axis):
     halo = np.ones(grid.array_shape, dtype=bool)
     halo[1:-1, 1:-1, 1:-1] = False
     assert np.all(out[halo] == 0.0)
+    # the debug log's mean, from the transformed null line, is the rhs's volume-weighted mean
+    rhs = rng.standard_normal(grid.shape) + 0.7
+    volumes = grid.cell_volumes()
+    with caplog.at_level(logging.DEBUG, logger="ibm_solver.ns.poisson"):
+        solver.solve(rhs, out)
+    logged = float(next(r for r in caplog.records if "mean" in r.message).message.split()[4])
+    assert abs(logged - (volumes * rhs).sum() / volumes.sum()) <= 1e-3 * abs(logged)
 
 
 def test_two_dimensional_mirrored_axis_counts_half():
