@@ -96,6 +96,49 @@ def test_short_lines(axis, periodic, n):
     _check(axis, tuple(shape), 1, n, periodic, True, 3 * n + axis + 50)
 
 
+@pytest.mark.parametrize("axis", [0, 1])
+@pytest.mark.parametrize("periodic", [False, True])
+@pytest.mark.parametrize("with_fixed", [False, True])
+@pytest.mark.parametrize("shape", [(42, 71, 3), (71, 42, 3), (9, 5, 3)])
+def test_two_dimensional_sweeps_match_the_reference(axis, periodic, with_fixed, shape):
+    """One z plane (a 2D problem): the lines of the plane's other axis run as lanes, in blocks over the
+    threads; every row range and periodicity, identity rows, halos untouched."""
+    seed = 300 + 100 * axis + 10 * periodic + with_fixed + shape[0]
+    _check(axis, shape, 1, shape[axis] - 2, periodic, with_fixed, seed)
+    _check(axis, shape, 2, shape[axis] - 3, periodic, with_fixed, seed + 1, use_work=False)
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+@pytest.mark.parametrize("periodic, fixed_kind", [(False, "none"), (True, "none"), (False, "box"), (False, "scatter")])
+def test_two_dimensional_sweeps_have_the_digits_of_a_three_dimensional_slab(axis, periodic, fixed_kind):
+    """The plane's lines come out bit for bit as the same lines in a grid of two z cells, whose sweeps run
+    slab by slab (non-periodic lines with fixed rows: the one-pass mixed kernel; without: the shared
+    factors)."""
+    rng = np.random.default_rng(40 + axis + 2 * periodic)
+    shape = (38, 53, 3)
+    lower, diag, upper = _coefficients(rng, shape[axis])
+    rhs = rng.standard_normal(shape)
+    fixed = np.zeros(shape, dtype=bool)
+    if fixed_kind == "box":
+        fixed[10:16, 20:24, 1] = True
+    elif fixed_kind == "scatter":
+        fixed[:, :, 1] = rng.random(shape[:2]) < 0.03
+    lo, hi = 1, shape[axis] - 2
+    add = rng.standard_normal(shape)
+
+    def thick(a):   # (38, 53, 4): the plane k = 1 as both interior planes k = 1, 2
+        return np.concatenate((a[:, :, :2], a[:, :, 1:]), axis=2)
+
+    thick_rhs, thick_fixed, add3 = thick(rhs), thick(fixed), thick(add)
+    mask = fixed if fixed_kind != "none" else None
+    mask3 = thick_fixed if fixed_kind != "none" else None
+    solve_along_axis(axis, lower, diag, upper, rhs, lo, hi, periodic, fixed=mask, work=allocate_work(shape),
+                     add_to=add)
+    solve_along_axis(axis, lower, diag, upper, thick_rhs, lo, hi, periodic, fixed=mask3,
+                     work=allocate_work(thick_rhs.shape), add_to=add3)
+    assert np.array_equal(add[:, :, 1], add3[:, :, 1]) and np.array_equal(add[:, :, 1], add3[:, :, 2])
+
+
 def test_bad_arguments():
     rhs = np.zeros((5, 5, 5))
     c = np.ones(5)

@@ -132,6 +132,15 @@ def solve_along_axis(axis: int, lower: np.ndarray, diag: np.ndarray, upper: np.n
             add_to[tuple(box)] += rhs[tuple(box)]
         return
     line, factors = _prepare(lower, diag, upper, lo, hi, periodic, work[2 * rhs.size:])
+    if s2 == 3 and axis < 2:
+        plane, target_plane = _plane_lanes(rhs, axis), _plane_lanes(target, axis)
+        blocks = plane_blocks(plane.shape[2] - 2)
+        if has_mask:
+            _sweep_plane_masked(plane, _plane_lanes(mask, axis), line, factors, work, target_plane, accumulate,
+                                blocks)
+        else:
+            _sweep_plane(plane, line, factors, target_plane, accumulate, blocks)
+        return
     view = 0 if axis == 0 else 1
     y, target = _lines_view(rhs, view), _lines_view(target, view)
     if has_mask:
@@ -374,6 +383,19 @@ def _prepared_sweep(axis, sweep, rhs):
                          f"got lo={lo}, hi={hi}")
     return _prepare(_coefficients(lower, size, "lower"), _coefficients(diag, size, "diag"),
                     _coefficients(upper, size, "upper"), lo, hi, periodic, np.empty(4 * (size + 2)))
+
+
+def _plane_lanes(a, axis):
+    """The one z plane (k = 1) of a 2D problem's halo-layout array (s0, s1, 3) with the lines along ``axis`` (0
+    or 1) as the rows of a (rows, 1, lanes) view: a[m, j, 1] as [m, 0, j] for axis 0, a[i, m, 1] as [m, 0, i]
+    for axis 1, so that the kernels' lanes run over the other axis's lines."""
+    plane = a[:, :, 1] if axis == 0 else a[:, :, 1].T
+    return plane[:, None, :]
+
+
+def plane_blocks(lanes: int) -> int:
+    """Blocks of lanes of a 2D sweep (:func:`_sweep_plane`): 4 per numba thread, each of at least 16 lanes."""
+    return max(1, min(lanes // 16, 4 * nb.get_num_threads()))
 
 
 def _lines_view(a, view):
@@ -813,6 +835,75 @@ def _slab_lines(x, j, mask, span, line, factors, work, region, t, accumulate):
         _own_lines(x, j, False, mask, cp, q, kmin, kmax, line, t, accumulate)
         if kmax < lanes:
             _shared_lines(x, j, kmax + 1, lanes, line, factors, t, accumulate)
+
+
+@nb.njit(parallel=True, **_JIT)
+def _sweep_plane(x, line, factors, t, accumulate, blocks):
+    """The lines of a 2D problem's sweep along axis 0 or 1 without fixed rows: x and t (:func:`_plane_lanes`,
+    shape (rows, 1, lanes + 2)) with the lanes 1..lanes, the other axis's interior lines, in ``blocks``
+    blocks (:func:`_lane_block`) run together with the shared factors (the digits of the slab sweeps)."""
+    lanes = x.shape[2] - 2
+    for block in nb.prange(blocks):
+        b0, b1 = _lane_block(block, blocks, lanes)
+        _shared_lines(x, 0, b0 + 1, b1 + 1, line, factors, t, accumulate)
+
+
+@nb.njit(parallel=True, **_JIT)
+def _sweep_plane_masked(x, mask, line, factors, work, t, accumulate, blocks):
+    """:func:`_sweep_plane` with identity rows where ``mask`` (uint8, x's layout) is set, with the digits of the
+    slab sweeps (:func:`_slab_lines`, one lane per slab there): per block, non-periodic lines in one pass of
+    :func:`_mixed_lines` over the span of its fixed rows (:func:`_plane_fixed_span`), periodic ones with their
+    own factors (cp and q in work, x's layout) on exactly the lanes with fixed rows and the shared factors on
+    the others."""
+    rows, lanes = x.shape[0], x.shape[2] - 2
+    lo, hi = line[0], line[2]
+    n = rows * (lanes + 2)
+    cp = work[0:n].reshape((rows, 1, lanes + 2))
+    q = work[n:2 * n].reshape((rows, 1, lanes + 2))
+    for block in nb.prange(blocks):
+        b0, b1 = _lane_block(block, blocks, lanes)
+        b0, b1 = b0 + 1, b1 + 1
+        first, last, kmin, kmax = _plane_fixed_span(mask, lo, hi, b0, b1)
+        if first > last:
+            _shared_lines(x, 0, b0, b1, line, factors, t, accumulate)
+        elif not line[3]:
+            _mixed_lines(x, 0, mask, cp, b0, b1, kmin, kmax, first, last, line, factors, t, accumulate)
+        else:   # periodic: own factors on exactly the lanes with fixed rows, runs of lanes at a time
+            start = b0
+            while start <= b1:
+                fixed = _lane_has_fixed(mask, lo, hi, start)
+                end = start
+                while end < b1 and _lane_has_fixed(mask, lo, hi, end + 1) == fixed:
+                    end += 1
+                if fixed:
+                    _own_lines(x, 0, False, mask, cp, q, start, end, line, t, accumulate)
+                else:
+                    _shared_lines(x, 0, start, end, line, factors, t, accumulate)
+                start = end + 1
+
+
+@nb.njit(inline="always", **_JIT)
+def _lane_has_fixed(mask, lo, hi, b):
+    """Whether lane b of mask[m, 0, b] holds a set byte in rows lo..hi."""
+    for m in range(lo, hi + 1):
+        if mask[m, 0, b]:
+            return True
+    return False
+
+
+@nb.njit(inline="always", **_JIT)
+def _plane_fixed_span(mask, lo, hi, b0, b1):
+    """(first, last, kmin, kmax): the rows lo..hi and lanes b0..b1 of mask[m, 0, b] that hold a set byte, first
+    > last where none does."""
+    first, last, kmin, kmax = hi + 1, lo - 1, b1 + 1, b0 - 1
+    for m in range(lo, hi + 1):
+        for b in range(b0, b1 + 1):
+            if mask[m, 0, b]:
+                first = min(first, m)
+                last = m
+                kmin = min(kmin, b)
+                kmax = max(kmax, b)
+    return first, last, kmin, kmax
 
 
 @nb.njit(inline="always", **_JIT)
