@@ -223,6 +223,34 @@ def test_fused_explicit_increments_equal_the_per_component_kernels():
     assert (untouched == 7.0).all()
 
 
+@pytest.mark.parametrize("periodic_x", [False, True])
+def test_plane_explicit_increments_equal_the_fused_kernel_on_a_2d_grid(periodic_x):
+    """On one z cell (w = 0, not solved) the plane kernel, j innermost, gives the fused kernel's digits for u
+    and v, in place (N^{k-2} in, N^{k-1} out), and leaves w's arrays alone; an empty v range skips v."""
+    grid = make_grid(random_nodes(37, 21), random_nodes(29, 22), np.array([0.0, 0.5]),
+                     periodic=(periodic_x, False, True))
+    rng = np.random.default_rng(3)
+    u, v, p = (rng.standard_normal(grid.array_shape) for _ in range(3))
+    w = np.zeros(grid.array_shape)
+    prev = [rng.standard_normal(grid.array_shape) for _ in range(3)]
+    nx, ny, _ = grid.shape
+    ranges = ((1, nx if periodic_x else nx - 1), (1, ny - 1))
+    args = (0.01, 5.0 / 12.0, -17.0 / 60.0, 2.0 / 15.0, 2.0 / 15.0 / 50.0)
+    mx, my, mz = ops.grid_metrics(grid)
+    fused_conv, fused_inc = [a.copy() for a in prev], [np.zeros(grid.array_shape) for _ in range(3)]
+    ops.explicit_increments(u, v, w, p, mx, my, mz, *fused_conv, *fused_inc, *ranges[0], *ranges[1], 1, 0, *args)
+    conv, inc = [a.copy() for a in prev[:2]], [np.zeros(grid.array_shape) for _ in range(2)]
+    ops.explicit_increments_plane(u, v, w, p, mx, my, mz, *conv, *inc, *ranges[0], *ranges[1], *args)
+    for c in range(2):
+        np.testing.assert_array_equal(conv[c], fused_conv[c])
+        np.testing.assert_array_equal(inc[c], fused_inc[c])
+        assert np.abs(inc[c]).max() > 0.0
+    untouched = np.full(grid.array_shape, 7.0)
+    ops.explicit_increments_plane(u, v, w, p, mx, my, mz, conv[0], untouched, inc[0], untouched, *ranges[0], 1, 0,
+                                  *args)
+    assert (untouched == 7.0).all()
+
+
 def test_explicit_increments_read_the_previous_convection_before_writing_the_new():
     """In place: conv holds N^{k-2} on entry and N^{k-1} = N(u) on exit, and the increment takes the entry's
     -zeta dt N^{k-2} (against the same call with zeta = 0 and the separate convection kernels)."""

@@ -385,6 +385,37 @@ def explicit_increments(u, v, w, p, mx, my, mz, conv_u, conv_v, conv_w,
                 conv_w[i, j, k] = n_now
 
 
+@numba.njit(**_PJIT)
+def explicit_increments_plane(u, v, w, p, mx, my, mz, conv_u, conv_v, inc_u, inc_v, ulo, uhi, vlo, vhi,
+                              dt, gamma, zeta, two_alpha, two_alpha_over_re):
+    """:func:`explicit_increments` on a 2D grid (one z cell, halo-layout arrays (s0, s1, 3); w is not solved):
+    the plane k = 1 with j innermost, so that the inner loops run over the plane's ny lines rather than
+    one z cell; the same arithmetic at every face (the same digits)."""
+    _check_ranges(ulo, uhi, vlo, vhi, 1, 0)
+    nx, ny = u.shape[0] - 2, u.shape[1] - 2
+    c_now = -dt * gamma
+    c_prev = -dt * zeta
+    c_grad = -dt * two_alpha
+    c_lap = dt * two_alpha_over_re
+    k = 1
+    for i in numba.prange(1, nx + 1):
+        if ulo <= i <= uhi:
+            gx = c_grad * mx[RDF, i]
+            for j in range(1, ny + 1):
+                n_now = _convection_u(u, v, w, i, j, k, mx, my, mz)
+                inc_u[i, j, k] = (c_now * n_now + c_prev * conv_u[i, j, k]
+                                  + gx * (p[i + 1, j, k] - p[i, j, k])
+                                  + c_lap * _laplacian_u(u, i, j, k, mx, my, mz))
+                conv_u[i, j, k] = n_now
+        for j in range(1, vhi + 1):
+            gy = c_grad * my[RDF, j]
+            n_now = _convection_v(u, v, w, i, j, k, mx, my, mz)
+            inc_v[i, j, k] = (c_now * n_now + c_prev * conv_v[i, j, k]
+                              + gy * (p[i, j + 1, k] - p[i, j, k])
+                              + c_lap * _laplacian_v(v, i, j, k, mx, my, mz))
+            conv_v[i, j, k] = n_now
+
+
 _EMPTY = (1, 0)
 
 

@@ -255,9 +255,13 @@ class TimeStepper:
         # 1-2. explicit convection, pressure gradient and viscous term
         two_alpha_over_re = 0.0 if self.inviscid else two_alpha / self.reynolds
         conv, inc = self.convection, self.increment
-        ops.explicit_increments(u, v, w, p, mx, my, mz, conv[0], conv[1], conv[2],
-                                inc[0], inc[1], inc[2], ulo, uhi, vlo, vhi, wlo, whi,
-                                dt, gamma, zeta, two_alpha, two_alpha_over_re)
+        if self.two_d:
+            ops.explicit_increments_plane(u, v, w, p, mx, my, mz, conv[0], conv[1], inc[0], inc[1],
+                                          ulo, uhi, vlo, vhi, dt, gamma, zeta, two_alpha, two_alpha_over_re)
+        else:
+            ops.explicit_increments(u, v, w, p, mx, my, mz, conv[0], conv[1], conv[2],
+                                    inc[0], inc[1], inc[2], ulo, uhi, vlo, vhi, wlo, whi,
+                                    dt, gamma, zeta, two_alpha, two_alpha_over_re)
         t2 = clock()
         timers["convection"] += t2 - t1
 
