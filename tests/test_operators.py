@@ -251,6 +251,27 @@ def test_plane_explicit_increments_equal_the_fused_kernel_on_a_2d_grid(periodic_
     assert (untouched == 7.0).all()
 
 
+@pytest.mark.parametrize("periodic_x", [False, True])
+def test_plane_projection_equals_the_fused_kernel_on_a_2d_grid(periodic_x):
+    """On one z cell the plane projection and pressure update, j innermost, give the fused kernel's digits."""
+    grid = make_grid(random_nodes(33, 23), random_nodes(26, 24), np.array([0.0, 0.5]),
+                     periodic=(periodic_x, False, True))
+    rng = np.random.default_rng(4)
+    u, v, p, phi = (rng.standard_normal(grid.array_shape) for _ in range(4))
+    w = np.zeros(grid.array_shape)
+    nx, ny, _ = grid.shape
+    ranges = ((1, nx if periodic_x else nx - 1), (1, ny - 1))
+    mx, my, mz = ops.grid_metrics(grid)
+    fused = [a.copy() for a in (u, v, p)]
+    ops.project_and_update_pressure(*fused[:2], w, fused[2], phi, mx, my, mz, *ranges[0], *ranges[1], 1, 0, 0.3,
+                                    0.002, True)
+    plane = [a.copy() for a in (u, v, p)]
+    ops.project_and_update_pressure_plane(*plane, phi, mx, my, mz, *ranges[0], *ranges[1], 0.3, 0.002, True)
+    for got, expected, before in zip(plane, fused, (u, v, p)):
+        np.testing.assert_array_equal(got, expected)
+        assert not np.array_equal(got, before)
+
+
 def test_explicit_increments_read_the_previous_convection_before_writing_the_new():
     """In place: conv holds N^{k-2} on entry and N^{k-1} = N(u) on exit, and the increment takes the entry's
     -zeta dt N^{k-2} (against the same call with zeta = 0 and the separate convection kernels)."""

@@ -496,6 +496,26 @@ def project_and_update_pressure(u, v, w, p, phi, mx, my, mz, ulo, uhi, vlo, vhi,
                     p[i, j, k] += phi[i, j, k] - p_coef * _poisson_operator(phi, i, j, k, mx, my, mz)
 
 
+@numba.njit(**_PJIT)
+def project_and_update_pressure_plane(u, v, p, phi, mx, my, mz, ulo, uhi, vlo, vhi, coef, p_coef,
+                                      update_pressure):
+    """:func:`project_and_update_pressure` on a 2D grid (one z cell, halo-layout arrays (s0, s1, 3); w is not
+    solved): the plane k = 1 with j innermost, the same arithmetic at every face and centre."""
+    _check_ranges(ulo, uhi, vlo, vhi, 1, 0)
+    nx, ny = phi.shape[0] - 2, phi.shape[1] - 2
+    k = 1
+    for i in numba.prange(1, nx + 1):
+        if ulo <= i <= uhi:
+            cu = coef * mx[RDF, i]
+            for j in range(1, ny + 1):
+                u[i, j, k] -= cu * (phi[i + 1, j, k] - phi[i, j, k])
+        for j in range(1, vhi + 1):
+            v[i, j, k] -= coef * my[RDF, j] * (phi[i, j + 1, k] - phi[i, j, k])
+        if update_pressure:
+            for j in range(1, ny + 1):
+                p[i, j, k] += phi[i, j, k] - p_coef * _poisson_operator(phi, i, j, k, mx, my, mz)
+
+
 def _project_one(comp, field, phi, df, coef, lo, hi):
     ranges = [_EMPTY, _EMPTY, _EMPTY]
     ranges[comp] = (lo, hi)

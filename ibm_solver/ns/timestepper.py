@@ -336,8 +336,12 @@ class TimeStepper:
 
         # 6-7. projection and pressure update
         p_coef = 0.0 if self.inviscid else alpha * dt / self.reynolds
-        ops.project_and_update_pressure(u, v, w, p, self.phi, mx, my, mz, ulo, uhi, vlo, vhi, wlo, whi,
-                                        dt_sub, p_coef, True)
+        if self.two_d:
+            ops.project_and_update_pressure_plane(u, v, p, self.phi, mx, my, mz, ulo, uhi, vlo, vhi, dt_sub, p_coef,
+                                                  True)
+        else:
+            ops.project_and_update_pressure(u, v, w, p, self.phi, mx, my, mz, ulo, uhi, vlo, vhi, wlo, whi,
+                                            dt_sub, p_coef, True)
         self.decomposition.exchange_halos(p)
         t8 = clock()
         timers["projection"] += t8 - t7
