@@ -325,6 +325,27 @@ def _check_ranges(ulo, uhi, vlo, vhi, wlo, whi):
 # fused explicit RK3 increment: r = dt [-gamma N^{k-1} - zeta N^{k-2} - 2 alpha G p + (2 alpha/Re) L u]
 # ----------------------------------------------------------------------------------------------
 
+@numba.njit(inline="always", **_JIT)
+def _increment_u_at(u, v, w, p, conv_u, inc_u, i, j, k, mx, my, mz, c_now, c_prev, gx, c_lap):
+    """inc_u and conv_u at x-face (i, j, k) as in :func:`explicit_increments` (gx: the pressure gradient's
+    coefficient of the face's column, -2 alpha dt / df_x[i])."""
+    n_now = _convection_u(u, v, w, i, j, k, mx, my, mz)
+    inc_u[i, j, k] = (c_now * n_now + c_prev * conv_u[i, j, k]
+                      + gx * (p[i + 1, j, k] - p[i, j, k])
+                      + c_lap * _laplacian_u(u, i, j, k, mx, my, mz))
+    conv_u[i, j, k] = n_now
+
+
+@numba.njit(inline="always", **_JIT)
+def _increment_v_at(u, v, w, p, conv_v, inc_v, i, j, k, mx, my, mz, c_now, c_prev, gy, c_lap):
+    """inc_v and conv_v at y-face (i, j, k) as in :func:`explicit_increments` (gy: -2 alpha dt / df_y[j])."""
+    n_now = _convection_v(u, v, w, i, j, k, mx, my, mz)
+    inc_v[i, j, k] = (c_now * n_now + c_prev * conv_v[i, j, k]
+                      + gy * (p[i, j + 1, k] - p[i, j, k])
+                      + c_lap * _laplacian_v(v, i, j, k, mx, my, mz))
+    conv_v[i, j, k] = n_now
+
+
 @numba.njit(**_PJIT)
 def explicit_increments(u, v, w, p, mx, my, mz, conv_u, conv_v, conv_w,
                         inc_u, inc_v, inc_w, ulo, uhi, vlo, vhi, wlo, whi,
@@ -364,19 +385,11 @@ def explicit_increments(u, v, w, p, mx, my, mz, conv_u, conv_v, conv_w,
         for j in range(1, ny + 1):
             if ulo <= i <= uhi:
                 for k in range(1, nz + 1):
-                    n_now = _convection_u(u, v, w, i, j, k, mx, my, mz)
-                    inc_u[i, j, k] = (c_now * n_now + c_prev * conv_u[i, j, k]
-                                      + gx * (p[i + 1, j, k] - p[i, j, k])
-                                      + c_lap * _laplacian_u(u, i, j, k, mx, my, mz))
-                    conv_u[i, j, k] = n_now
+                    _increment_u_at(u, v, w, p, conv_u, inc_u, i, j, k, mx, my, mz, c_now, c_prev, gx, c_lap)
             if vlo <= j <= vhi:
                 gy = c_grad * my[RDF, j]
                 for k in range(1, nz + 1):
-                    n_now = _convection_v(u, v, w, i, j, k, mx, my, mz)
-                    inc_v[i, j, k] = (c_now * n_now + c_prev * conv_v[i, j, k]
-                                      + gy * (p[i, j + 1, k] - p[i, j, k])
-                                      + c_lap * _laplacian_v(v, i, j, k, mx, my, mz))
-                    conv_v[i, j, k] = n_now
+                    _increment_v_at(u, v, w, p, conv_v, inc_v, i, j, k, mx, my, mz, c_now, c_prev, gy, c_lap)
             for k in range(1, whi + 1):
                 n_now = _convection_w(u, v, w, i, j, k, mx, my, mz)
                 inc_w[i, j, k] = (c_now * n_now + c_prev * conv_w[i, j, k]
@@ -402,18 +415,10 @@ def explicit_increments_plane(u, v, w, p, mx, my, mz, conv_u, conv_v, inc_u, inc
         if ulo <= i <= uhi:
             gx = c_grad * mx[RDF, i]
             for j in range(1, ny + 1):
-                n_now = _convection_u(u, v, w, i, j, k, mx, my, mz)
-                inc_u[i, j, k] = (c_now * n_now + c_prev * conv_u[i, j, k]
-                                  + gx * (p[i + 1, j, k] - p[i, j, k])
-                                  + c_lap * _laplacian_u(u, i, j, k, mx, my, mz))
-                conv_u[i, j, k] = n_now
+                _increment_u_at(u, v, w, p, conv_u, inc_u, i, j, k, mx, my, mz, c_now, c_prev, gx, c_lap)
         for j in range(1, vhi + 1):
             gy = c_grad * my[RDF, j]
-            n_now = _convection_v(u, v, w, i, j, k, mx, my, mz)
-            inc_v[i, j, k] = (c_now * n_now + c_prev * conv_v[i, j, k]
-                              + gy * (p[i, j + 1, k] - p[i, j, k])
-                              + c_lap * _laplacian_v(v, i, j, k, mx, my, mz))
-            conv_v[i, j, k] = n_now
+            _increment_v_at(u, v, w, p, conv_v, inc_v, i, j, k, mx, my, mz, c_now, c_prev, gy, c_lap)
 
 
 _EMPTY = (1, 0)
