@@ -134,7 +134,7 @@ def solve_along_axis(axis: int, lower: np.ndarray, diag: np.ndarray, upper: np.n
     line, factors = _prepare(lower, diag, upper, lo, hi, periodic, work[2 * rhs.size:])
     if s2 == 3 and axis < 2:
         plane, target_plane = _plane_lanes(rhs, axis), _plane_lanes(target, axis)
-        blocks = plane_blocks(plane.shape[2] - 2)
+        blocks = lane_blocks(1, plane.shape[2] - 2)
         if has_mask:
             _sweep_plane_masked(plane, _plane_lanes(mask, axis), line, factors, work, target_plane, accumulate,
                                 blocks)
@@ -248,8 +248,9 @@ def solve_shifted_lines_axis0(c: np.ndarray, lam_a: np.ndarray, lam_b: np.ndarra
 
 
 def lane_blocks(na: int, nbl: int) -> int:
-    """Blocks of lanes per j in :func:`solve_shifted_lines_axis0` on an (n, na, nb) array: 1 where the na
-    values of j give every numba thread work, else enough blocks of at least 16 lanes for 4 per thread."""
+    """Blocks of nb lanes per leading index j, of which there are na (:func:`solve_shifted_lines_axis0` on an
+    (n, na, nb) array; a 2D sweep's plane, :func:`_sweep_plane`, with na = 1): 1 where the na values of j
+    give every numba thread work, else enough blocks of at least 16 lanes for 4 per thread."""
     wanted = 4 * nb.get_num_threads()
     if na >= wanted:
         return 1
@@ -391,11 +392,6 @@ def _plane_lanes(a, axis):
     for axis 1, so that the kernels' lanes run over the other axis's lines."""
     plane = a[:, :, 1] if axis == 0 else a[:, :, 1].T
     return plane[:, None, :]
-
-
-def plane_blocks(lanes: int) -> int:
-    """Blocks of lanes of a 2D sweep (:func:`_sweep_plane`): 4 per numba thread, each of at least 16 lanes."""
-    return max(1, min(lanes // 16, 4 * nb.get_num_threads()))
 
 
 def _lines_view(a, view):
@@ -1079,8 +1075,10 @@ def _chunk_run(chunk, chunks, total):
 
 @nb.njit(inline="always", **_JIT)
 def _lane_block(block, blocks, nbl):
-    """(b0, b1), the first and last lane of block ``block`` of ``blocks`` near-equal blocks of nb lanes."""
-    return block * nbl // blocks, (block + 1) * nbl // blocks - 1
+    """(b0, b1), the first and last lane of block ``block`` of ``blocks`` near-equal blocks of nb lanes
+    (:func:`_chunk_run`)."""
+    first, end = _chunk_run(block, blocks, nbl)
+    return first, end - 1
 
 
 @nb.njit(parallel=True, **_JIT)
