@@ -282,48 +282,44 @@ class DirectPoissonSolver:
         logger.info("Poisson solver: %s transform %s, tridiagonal lines along %s (2D); %s", name,
                     self.transform_planar.kind, self.line_axis, _kernels_note())
         self._planar_rows = axis_operator(lines)
-        self._planar_periodic = lines.periodic
         self._planar_pseudo_inverse = axis_pseudo_inverse(lines)
         self._z_mode = np.zeros(1)
         self._b, self._c = np.empty((nx, ny)), np.empty((nx, ny))
         self._null_line = np.empty(lines.n)
         self.products = DenseProducts(nb.get_num_threads())
         chunks = nb.get_num_threads()
+        lam = self.transform_planar.lam
+        # per line axis: the product along the transformed axis, the null line's index in the (nx, ny) plane and
+        # the lines' solve on the plane's 3D view
         if self.line_axis == "x":
-            self._planar_view = (nx, 1, ny)
-            self._x_scratch = shifted_axis0_scratch(self._planar_view, chunks if lines.periodic else 1)
-            self._planar_pivots = None if lines.periodic else shifted_pivots_axis0(
-                self._z_mode, self.transform_planar.lam, *self._planar_rows)
+            view = (nx, 1, ny)
+            scratch = shifted_axis0_scratch(view, chunks if lines.periodic else 1)
+            pivots = None if lines.periodic else shifted_pivots_axis0(self._z_mode, lam, *self._planar_rows)
+            self._planar_product, self._planar_null = "right", (slice(None), 0)
+            self._planar_lines = lambda b: solve_shifted_lines_axis0(
+                b.reshape(view), self._z_mode, lam, *self._planar_rows, lines.periodic, scratch, pivots)
             self._set_mean_weights(0, 2)
         else:
-            self._planar_view = (1, nx, ny)
-            self._tiles = np.empty((max(1, min(-(-nx // _TILE), 4 * chunks)), (3 * ny + 1) * _TILE))
-            self._planar_pivots = None if lines.periodic else shifted_pivots(
-                self._z_mode, self.transform_planar.lam, *self._planar_rows, _TILE)
+            view = (1, nx, ny)
+            tiles = np.empty((max(1, min(-(-nx // _TILE), 4 * chunks)), (3 * ny + 1) * _TILE))
+            pivots = None if lines.periodic else shifted_pivots(self._z_mode, lam, *self._planar_rows, _TILE)
+            self._planar_product, self._planar_null = "left", (0, slice(None))
+            self._planar_lines = lambda b: solve_shifted_lines(
+                b.reshape(view), self._z_mode, lam, *self._planar_rows, lines.periodic, tiles, _TILE, pivots)
             self._set_mean_weights(1, 2)
 
     def _solve_planar(self, rhs, out):
         nx, ny, _ = self.shape
         b, c = self._b, self._c
         source = _contiguous(rhs, c.reshape(self.shape)).reshape(nx, ny)
-        lam, view = self.transform_planar.lam, b.reshape(self._planar_view)
         with self.products as mm:
-            if self.line_axis == "x":
-                mm.right(self.transform_planar, False, source, b)
-                np.copyto(self._null_line, b[:, 0])
-                self._log_mean(self._null_line, rhs)
-                solve_shifted_lines_axis0(view, self._z_mode, lam, *self._planar_rows, self._planar_periodic,
-                                          self._x_scratch, self._planar_pivots)
-                np.matmul(self._planar_pseudo_inverse, self._null_line, out=b[:, 0])
-                mm.right(self.transform_planar, True, b, c)
-            else:
-                mm.left(self.transform_planar, False, source, b)
-                np.copyto(self._null_line, b[0])
-                self._log_mean(self._null_line, rhs)
-                solve_shifted_lines(view, self._z_mode, lam, *self._planar_rows, self._planar_periodic,
-                                    self._tiles, _TILE, self._planar_pivots)
-                np.matmul(self._planar_pseudo_inverse, self._null_line, out=b[0])
-                mm.left(self.transform_planar, True, b, c)
+            product = getattr(mm, self._planar_product)
+            product(self.transform_planar, False, source, b)
+            np.copyto(self._null_line, b[self._planar_null])
+            self._log_mean(self._null_line, rhs)
+            self._planar_lines(b)
+            np.matmul(self._planar_pseudo_inverse, self._null_line, out=b[self._planar_null])
+            product(self.transform_planar, True, b, c)
         np.copyto(out[1:-1, 1:-1, 1], c)
 
     def _init_split_lines(self, mirror):
